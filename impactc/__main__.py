@@ -1,0 +1,3 @@
+from impactc.cli import main
+
+main()

@@ -1,0 +1,52 @@
+"""`impactc check`: every file checked, results kept per file."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from impactc.diagnostics import Diagnostic, ProblemError
+from impactc.problem import Problem
+from impactc.semantics import build_problem, warnings_of
+from impactc.source import load_source
+from impactc.validation import validate
+
+
+@dataclass
+class CheckResult:
+    file: str
+    problem: Problem | None = None
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.problem is not None
+
+    def summary_line(self) -> str:
+        assert self.problem is not None
+        s = self.problem.summary()
+        return (f"{s['file']}: ok: {s['name']}: nx={s['nx']} nu={s['nu']} nz={s['nz']} "
+                f"np={s['np']} N={s['N']} method={s['method']} solver={s['solver']}")
+
+    def to_json(self) -> dict[str, Any]:
+        result: dict[str, Any] = {"file": self.file, "ok": self.ok,
+                                  "diagnostics": [d.to_json() for d in self.diagnostics]}
+        if self.problem is not None:
+            result["summary"] = self.problem.summary()
+        return result
+
+
+def check_one(path: str) -> CheckResult:
+    result = CheckResult(path)
+    try:
+        validated = validate(load_source(path))
+        result.diagnostics.extend(warnings_of(validated))
+        result.problem = build_problem(validated)
+    except ProblemError as err:
+        result.diagnostics.extend(err.diagnostics)
+    return result
+
+
+def check_files(paths: Iterable[str]) -> list[CheckResult]:
+    return [check_one(p) for p in paths]

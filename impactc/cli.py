@@ -1,0 +1,89 @@
+"""The command line: the only place that prints and chooses exit codes.
+
+Exit codes: 0 ok, 1 a problem in the user's input, 2 usage, 3 solver failure, 70 internal error.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+import click
+
+from impactc import __version__
+from impactc.diagnostics import ProblemError, SolverError
+
+EXIT_INPUT, EXIT_SOLVER, EXIT_INTERNAL = 1, 3, 70
+
+
+def _guarded(command: Callable[..., int | None]) -> Callable[..., None]:
+    """Turn impactc's errors into diagnostics and exit codes; never show a traceback."""
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> None:
+        try:
+            code = command(*args, **kwargs) or 0
+        except ProblemError as err:
+            for diagnostic in err.diagnostics:
+                click.echo(str(diagnostic), err=True)
+            code = EXIT_INPUT
+        except SolverError as err:
+            click.echo(f"impactc: solver failed: {err}", err=True)
+            code = EXIT_SOLVER
+        except (click.exceptions.Exit, click.ClickException, KeyboardInterrupt):
+            raise
+        except Exception as err:  # an impactc bug: short line, details only on request
+            click.echo(f"impactc: internal error: {type(err).__name__}: {err}", err=True)
+            if _debug():
+                traceback.print_exc()
+            else:
+                click.echo("impactc: set IMPACTC_DEBUG=1 for the traceback; please report it",
+                           err=True)
+            code = EXIT_INTERNAL
+        sys.exit(code)
+
+    return wrapper
+
+
+def _debug() -> bool:
+    import os
+    return os.environ.get("IMPACTC_DEBUG", "") not in ("", "0")
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="impactc")
+def main() -> None:
+    """impactc: a nonlinear MPC problem in one YAML file, checked, solved and compiled to C."""
+
+
+@main.command()
+def schema() -> None:
+    """Print the JSON Schema of the problem format."""
+    from impactc.schema import schema_text
+    click.echo(schema_text(), nl=False)
+
+
+@main.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (for CI).")
+@click.option("--dump", is_flag=True, help="Print the checked problem (IR 1).")
+@_guarded
+def check(files: tuple[str, ...], as_json: bool, dump: bool) -> int:
+    """Check problem files: one summary line per valid file, every error of an invalid one."""
+    from impactc.checking import check_files
+    results = check_files(files)
+    if as_json:
+        click.echo(json.dumps([r.to_json() for r in results], indent=2))
+    else:
+        for result in results:
+            for diagnostic in result.diagnostics:
+                click.echo(str(diagnostic), err=True)
+            if result.problem is not None:
+                click.echo(result.summary_line())
+                if dump:
+                    click.echo(result.problem.dump())
+    return 0 if all(r.ok for r in results) else EXIT_INPUT

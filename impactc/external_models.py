@@ -1,0 +1,122 @@
+"""Model equations from files: a serialized CasADi Function or an FMU (through DaeBuilder)."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+from impactc.diagnostics import Collector
+
+INPUTS = ("x", "u", "z", "p")
+OUTPUTS = ("ode", "alg", "y")
+
+
+@functools.lru_cache(maxsize=32)
+def _load_function(kind: str, path: str, mtime: float) -> tuple[Any, dict[str, list[str]]]:
+    if kind == "casadi_serialized":
+        return ca.Function.load(path), {}
+    dae = ca.DaeBuilder(Path(path).stem, path, {})
+    inputs = [name for name, n in (("x", dae.nx()), ("u", dae.nu()), ("p", dae.np()))
+              if n > 0]
+    outputs = ["ode"] + (["ydef"] if dae.ny() > 0 else [])
+    function = dae.create("fmu_model", inputs, outputs)
+    names = {"x": dae.x(), "u": dae.u(), "p": dae.p(), "y": dae.y()}
+    return function, names
+
+
+def load_external(external: dict, directory: Path) -> tuple[Any, dict[str, list[str]]]:
+    """The Function (and for an FMU, its variable names); raises RuntimeError if unreadable."""
+    path = str((directory / external["file_name"]).resolve())
+    if not Path(path).is_file():
+        raise RuntimeError(f"file not found: {external['file_name']}")
+    return _load_function(external["type"], path, Path(path).stat().st_mtime)
+
+
+def symbolic_type(external: dict | None, directory: Path) -> Any:
+    """SX where the equations can be expanded, MX for an FMU or an MX-only Function."""
+    if not external:
+        return ca.SX
+    if external["type"] == "fmu":
+        return ca.MX
+    try:
+        function, _ = load_external(external, directory)
+    except RuntimeError:
+        return ca.SX
+    return ca.SX if function.is_a("SXFunction") else ca.MX
+
+
+def build_external(external: dict, where: Any, common: dict, parameters: Mapping[str, Any],
+                   outputs: tuple, errors: Collector) -> Any:
+    from impactc.model import Model, Variable
+
+    path = ("equations", "external", "file_name")
+    try:
+        function, fmu_names = load_external(external, where.directory)
+    except RuntimeError as err:
+        errors.error(where.pos(*path), f"cannot load the model equations: {_short(err)}")
+        return None
+    p = ca.vertcat(*[ca.vec(parameters[mp.name]) for mp in common["parameters"]]) \
+        if common["parameters"] else common["symbolic"](0, 1)
+    stacked = {"x": common["x"], "u": common["u"], "z": common["z"], "p": p}
+    if fmu_names:
+        problem = _check_fmu_names(fmu_names, common, outputs)
+        if problem:
+            errors.error(where.pos(*path), problem)
+            return None
+    arguments = {}
+    for name in function.name_in():
+        if name not in INPUTS:
+            errors.error(where.pos(*path), f"the Function's input '{name}' is not one of "
+                         f"{', '.join(INPUTS)}")
+            return None
+        expected = stacked[name].shape
+        if function.size_in(name) != expected:
+            errors.error(where.pos(*path), f"the Function's input '{name}' is "
+                         f"{function.size_in(name)}, but the model says {expected}")
+            return None
+        arguments[name] = stacked[name]
+    results = function.call(arguments)
+    results = {("y" if k == "ydef" else k): v for k, v in results.items()}
+    unknown = [k for k in results if k not in OUTPUTS]
+    if unknown or "ode" not in results:
+        errors.error(where.pos(*path), f"the Function needs an output 'ode' (and optionally "
+                     f"'alg', 'y'); it has {', '.join(function.name_out())}")
+        return None
+    nz = common["z"].shape[0]
+    alg = results.get("alg", common["z"] * 0)
+    if alg.shape[0] != nz or results["ode"].shape[0] != common["x"].shape[0]:
+        errors.error(where.pos(*path), "the Function's 'ode'/'alg' outputs do not match the "
+                     "number of differential/algebraic states")
+        return None
+    y = results.get("y")
+    output_vars = outputs or tuple(Variable(f"y{i}") for i in range(y.shape[0] if y is not None
+                                                                    else 0))
+    if y is not None and y.shape[0] != len(output_vars):
+        errors.error(where.pos(*path), f"the Function has {y.shape[0]} outputs y, the model "
+                     f"declares {len(output_vars)}")
+        return None
+    output_exprs = {v.name: y[i] for i, v in enumerate(output_vars)} if y is not None else {}
+    return Model(outputs=output_vars, ode=results["ode"], alg=alg, output_exprs=output_exprs,
+                 external=external["type"], external_file=external["file_name"], **common)
+
+
+def _check_fmu_names(names: dict[str, list[str]], common: dict, outputs: tuple) -> str:
+    declared = {"x": [v.name for v in common["states"]], "u": [v.name for v in common["controls"]],
+                "p": [p.name for p in common["parameters"]]}
+    for key, label in (("x", "differential_states"), ("u", "controls"), ("p", "parameters")):
+        if list(names[key]) != declared[key]:
+            return (f"the FMU's {label} are [{', '.join(names[key])}] but the model declares "
+                    f"[{', '.join(declared[key])}] (same names, same order)")
+    if outputs and [v.name for v in outputs] != list(names["y"]):
+        return (f"the FMU's outputs are [{', '.join(names['y'])}] but the model declares "
+                f"[{', '.join(v.name for v in outputs)}]")
+    return ""
+
+
+def _short(err: Exception) -> str:
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    return lines[-1] if lines else type(err).__name__

@@ -1,0 +1,263 @@
+"""The model stage: IMPACT's model format (inline, file, external CasADi Function, FMU) to CasADi.
+
+Input is schema-valid model data; output is a frozen Model whose expressions are CasADi
+symbols and expressions. All independent errors are collected, each with its position.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+from impactc.diagnostics import Collector, did_you_mean
+from impactc.expressions import ExprError, parse_expression, shape_of
+from impactc.external_models import build_external, symbolic_type
+from impactc.source import JsonPath, Source
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    unit: str = ""
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class ModelParameter:
+    name: str
+    value: Any
+    unit: str = ""
+    description: str = ""
+    path: JsonPath = ()
+
+
+@dataclass(frozen=True)
+class Model:
+    """A model: stacked symbols x, z, u and the expressions of its equations."""
+
+    states: tuple[Variable, ...]
+    algebraic: tuple[Variable, ...]
+    controls: tuple[Variable, ...]
+    outputs: tuple[Variable, ...]
+    x: Any
+    z: Any
+    u: Any
+    ode: Any
+    alg: Any
+    output_exprs: Mapping[str, Any]
+    constants: Mapping[str, Any]
+    parameters: tuple[ModelParameter, ...]
+    external: str = ""  # "", "casadi_serialized" or "fmu"
+    external_file: str = ""
+    symbolic: Any = field(default=ca.SX)
+
+    @property
+    def nx(self) -> int:
+        return len(self.states)
+
+    @property
+    def nz(self) -> int:
+        return len(self.algebraic)
+
+    @property
+    def nu(self) -> int:
+        return len(self.controls)
+
+    @property
+    def self_contained(self) -> bool:
+        """An FMU needs its binary at run time: its C code can never stand alone."""
+        return self.external != "fmu"
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """Where the model's data was written: its own file, or a part of the problem file."""
+
+    source: Source
+    prefix: JsonPath
+
+    def pos(self, *path: str | int):
+        return self.source.pos(self.prefix + path)
+
+    def key_pos(self, *path: str | int):
+        return self.source.key_pos(self.prefix + path)
+
+    def char_pos(self, path: JsonPath, offset: int):
+        return self.source.char_pos(self.prefix + path, offset)
+
+    @property
+    def directory(self) -> Path:
+        return self.source.directory
+
+
+def _variables(data: dict, key: str) -> tuple[Variable, ...]:
+    items = data.get(key) or []
+    if isinstance(items, dict):  # outputs: {inline: {...}} declares by definition
+        return tuple(Variable(name) for name in items.get("inline", {}))
+    return tuple(Variable(v["name"], v.get("unit", ""), v.get("description", "")) for v in items)
+
+
+def declared_names(data: dict) -> dict[str, tuple[str, JsonPath]]:
+    """Every name the model declares: name -> (kind, path of its declaration)."""
+    names: dict[str, tuple[str, JsonPath]] = {}
+    for key, kind in [("differential_states", "state"), ("algebraic_states", "algebraic state"),
+                      ("controls", "control"), ("parameters", "parameter")]:
+        for i, item in enumerate(data.get(key) or []):
+            names.setdefault(item["name"], (kind, (key, i, "name")))
+    outputs = data.get("outputs")
+    if isinstance(outputs, list):
+        for i, item in enumerate(outputs):
+            names.setdefault(item["name"], ("output", ("outputs", i, "name")))
+    elif isinstance(outputs, dict):
+        for name in outputs.get("inline", {}):
+            names.setdefault(name, ("output", ("outputs", "inline", name)))
+    inline = (data.get("equations") or {}).get("inline") or {}
+    for name in inline.get("outputs") or {}:
+        names.setdefault(name, ("output", ("equations", "inline", "outputs", name)))
+    for name in ((data.get("constants") or {}).get("inline") or {}):
+        names.setdefault(name, ("constant", ("constants", "inline", name)))
+    return names
+
+
+def model_parameters(data: dict, where: ModelSource) -> tuple[ModelParameter, ...]:
+    return tuple(ModelParameter(p["name"], p["value"], p.get("unit", ""),
+                                p.get("description", ""), where.prefix + ("parameters", i))
+                 for i, p in enumerate(data.get("parameters") or []))
+
+
+def evaluate(text: Any, scope: Mapping[str, Any], where: ModelSource, path: JsonPath,
+             errors: Collector) -> Any:
+    """One expression (or number) at ``path``; None after reporting an error."""
+    if isinstance(text, (int, float)) and not isinstance(text, bool):
+        return ca.DM(float(text))
+    try:
+        return parse_expression(str(text), scope)
+    except ExprError as err:
+        for problem in [err, *getattr(err, "others", [])]:
+            errors.error(where.char_pos(path, problem.offset), problem.message)
+        return None
+
+
+def build_constants(data: dict, where: ModelSource, errors: Collector) -> dict[str, Any]:
+    constants: dict[str, Any] = {}
+    for name, text in ((data.get("constants") or {}).get("inline") or {}).items():
+        value = evaluate(text, constants, where, ("constants", "inline", name), errors)
+        if value is None:
+            continue
+        if not isinstance(value, ca.DM):
+            errors.error(where.pos("constants", "inline", name),
+                         f"constant '{name}' must be a number or an expression of constants")
+            continue
+        constants[name] = value
+    return constants
+
+
+def build_model(data: dict, where: ModelSource, parameters: Mapping[str, Any],
+                time: Mapping[str, Any], errors: Collector) -> Model | None:
+    """Build the model; ``parameters`` maps parameter names to their symbols, ``time`` t and T."""
+    states, algebraic = _variables(data, "differential_states"), _variables(data, "algebraic_states")
+    controls, outputs = _variables(data, "controls"), _variables(data, "outputs")
+    external = (data.get("equations") or {}).get("external")
+    symbolic = symbolic_type(external, where.directory)
+    x, z, u = (_stacked(symbolic, kind, variables) for kind, variables in
+               (("x", states), ("z", algebraic), ("u", controls)))
+    constants = build_constants(data, where, errors)
+    scope: dict[str, Any] = {"x": x, "u": u, "z": z, **time}
+    scope.update({v.name: x[i] for i, v in enumerate(states)})
+    scope.update({v.name: z[i] for i, v in enumerate(algebraic)})
+    scope.update({v.name: u[i] for i, v in enumerate(controls)})
+    scope.update(constants)
+    scope.update(parameters)
+    common = dict(states=states, algebraic=algebraic, controls=controls, x=x, z=z, u=u,
+                  constants=constants, parameters=model_parameters(data, where), symbolic=symbolic)
+    if external:
+        return build_external(external, where, common, parameters, outputs, errors)
+    inline = data["equations"]["inline"]
+    output_exprs = _build_outputs(data, inline, scope, where, errors)
+    outputs = outputs or tuple(Variable(name) for name in output_exprs)
+    ode = _build_ode(inline.get("ode") or {}, states, scope, where, errors)
+    alg = _build_alg(inline.get("alg") or [], algebraic, scope, where, errors)
+    if ode is None or alg is None:
+        return None
+    return Model(outputs=outputs, ode=ode, alg=alg, output_exprs=output_exprs, **common)
+
+
+def _stacked(symbolic: Any, kind: str, variables: tuple[Variable, ...]) -> Any:
+    """SX: one named symbol per variable, so that printed expressions read like the model.
+    MX: one symbol for the vector, as MX Function inputs must be pure symbols."""
+    if symbolic is ca.SX and variables:
+        return ca.vertcat(*[ca.SX.sym(v.name) for v in variables])
+    return symbolic.sym(kind, len(variables))
+
+
+def _build_outputs(data: dict, inline: dict, scope: dict[str, Any], where: ModelSource,
+                   errors: Collector) -> dict[str, Any]:
+    """Outputs in definition order; each may use the ones before it (and is put in scope)."""
+    definitions: list[tuple[str, Any, JsonPath]] = []
+    top = data.get("outputs")
+    if isinstance(top, dict):
+        definitions += [(n, e, ("outputs", "inline", n)) for n, e in top["inline"].items()]
+    definitions += [(n, e, ("equations", "inline", "outputs", n))
+                    for n, e in (inline.get("outputs") or {}).items()]
+    exprs: dict[str, Any] = {}
+    for name, text, path in definitions:
+        value = evaluate(text, scope, where, path, errors)
+        if value is not None:
+            exprs[name] = value
+            scope[name] = value
+    if isinstance(top, list):
+        for i, declared in enumerate(top):
+            if declared["name"] not in exprs:
+                errors.error(where.pos("outputs", i, "name"),
+                             f"output '{declared['name']}' is declared but has no definition in "
+                             "equations.inline.outputs")
+    return exprs
+
+
+def _build_ode(ode_data: dict, states: tuple[Variable, ...], scope: dict[str, Any],
+               where: ModelSource, errors: Collector) -> Any:
+    names = [s.name for s in states]
+    rhs: list[Any] = []
+    ok = True
+    for i, state in enumerate(states):
+        if state.name not in ode_data:
+            errors.error(where.pos("differential_states", i, "name"),
+                         f"differential state '{state.name}' has no ODE "
+                         f"(add '{state.name}: ...' under equations.inline.ode)")
+            ok = False
+            continue
+        value = evaluate(ode_data[state.name], scope, where,
+                         ("equations", "inline", "ode", state.name), errors)
+        if value is not None and shape_of(value) != (1, 1):
+            errors.error(where.pos("equations", "inline", "ode", state.name),
+                         f"the ODE of '{state.name}' must be a scalar, not "
+                         f"{shape_of(value)[0]}x{shape_of(value)[1]}")
+            value = None
+        ok = ok and value is not None
+        rhs.append(value)
+    for key in ode_data:
+        if key not in names:
+            errors.error(where.key_pos("equations", "inline", "ode", key),
+                         f"'{key}' in ode is not a differential state{did_you_mean(key, names)}")
+            ok = False
+    return ca.vertcat(*rhs) if ok and rhs else (scope["x"] * 0 if ok else None)
+
+
+def _build_alg(alg_data: list, algebraic: tuple[Variable, ...], scope: dict[str, Any],
+               where: ModelSource, errors: Collector) -> Any:
+    if len(alg_data) != len(algebraic):
+        at = where.pos("equations", "inline", "alg") if alg_data else where.pos("equations")
+        errors.error(at, f"the model has {len(algebraic)} algebraic state(s) but "
+                     f"{len(alg_data)} algebraic equation(s): one 'alg' entry per algebraic state")
+        return None
+    values = []
+    for i, text in enumerate(alg_data):
+        value = evaluate(text, scope, where, ("equations", "inline", "alg", i), errors)
+        if value is None:
+            return None
+        values.append(ca.vec(value))
+    return ca.vertcat(*values) if values else scope["z"] * 0

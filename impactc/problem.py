@@ -1,0 +1,170 @@
+"""IR 1: the problem as the user wrote it, checked, typed and frozen, with CasADi expressions."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from impactc.diagnostics import Position
+from impactc.model import Model
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A run-time parameter. ``values`` has one row per grid copy, each column-major."""
+
+    name: str
+    shape: tuple[int, int]
+    values: np.ndarray
+    grid: str  # "" | "control" | "control+"
+    symbol: Any
+    unit: str = ""
+    description: str = ""
+
+    @property
+    def size(self) -> int:
+        return self.shape[0] * self.shape[1]
+
+    def copies(self, N: int) -> int:
+        return {"": 1, "control": N, "control+": N + 1}[self.grid]
+
+
+@dataclass(frozen=True)
+class Horizon:
+    kind: str  # "fixed" | "free" | "parameter"
+    value: float = 0.0  # the fixed T
+    guess: float = 0.0
+    min: float = 0.0
+    max: float = float("inf")
+    parameter: str = ""
+
+
+@dataclass(frozen=True)
+class Guess:
+    """A linear initial guess from ``start`` at t = 0 to ``end`` at t = T."""
+
+    name: str
+    start: float
+    end: float
+
+
+@dataclass(frozen=True)
+class Term:
+    kind: str  # "integral" | "sum" | "terminal" | "initial"
+    expr: Any
+    text: str
+    position: Position
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """lower <= expr <= upper, where the bounds depend on parameters only."""
+
+    at: str  # "t0" | "tf" | "path"
+    expr: Any
+    lower: Any
+    upper: Any
+    text: str
+    position: Position
+    equality: bool = False
+    include_first: bool = True
+    include_last: bool = True
+
+
+@dataclass(frozen=True)
+class Method:
+    type: str = "multiple_shooting"
+    N: int = 20
+    integrator: str = "rk4"
+    steps: int = 1
+    degree: int = 3
+    scheme: str = "radau"
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    name: str
+    qpsol: str = ""
+    options: dict = field(default_factory=dict)
+    qpsol_options: dict = field(default_factory=dict)
+    position: Position | None = None
+
+
+@dataclass(frozen=True)
+class Problem:
+    name: str
+    description: str
+    file: str
+    model: Model
+    parameters: tuple[Parameter, ...]
+    horizon: Horizon
+    initial_guess: tuple[Guess, ...]
+    objective: tuple[Term, ...]
+    constraints: tuple[Constraint, ...]
+    method: Method
+    solver: SolverConfig
+    export: tuple[str, ...]
+    t: Any
+    T: Any
+    x_current: str = ""  # the parameter an 'at: t0' constraint equates with x
+    source_hash: str = ""
+
+    def parameter(self, name: str) -> Parameter:
+        return next(p for p in self.parameters if p.name == name)
+
+    @property
+    def np(self) -> int:
+        return sum(p.size * p.copies(self.method.N) for p in self.parameters)
+
+    def summary(self) -> dict[str, Any]:
+        m = self.model
+        return {"file": self.file, "name": self.name, "nx": m.nx, "nu": m.nu, "nz": m.nz,
+                "np": self.np, "N": self.method.N, "method": self.method.type,
+                "solver": self.solver.name + (f"+{self.solver.qpsol}" if self.solver.qpsol
+                                              else "")}
+
+    def dump(self) -> str:
+        """A readable listing of the whole IR, for `impactc check --dump`."""
+        m = self.model
+        lines = [f"problem {self.name}: {self.description}".rstrip(": "),
+                 f"  file: {self.file}"]
+        for label, variables in (("state", m.states), ("algebraic", m.algebraic),
+                                 ("control", m.controls), ("output", m.outputs)):
+            for v in variables:
+                unit = f" [{v.unit}]" if v.unit else ""
+                lines.append(f"  {label} {v.name}{unit}")
+        for i, v in enumerate(m.states):
+            lines.append(f"  d{v.name}/dt = {m.ode[i]}")
+        for i in range(m.nz):
+            lines.append(f"  0 = {m.alg[i]}")
+        for name, expr in m.output_exprs.items():
+            lines.append(f"  output {name} = {expr}")
+        for name, value in m.constants.items():
+            lines.append(f"  constant {name} = {float(value)}")
+        for p in self.parameters:
+            grid = f", grid {p.grid}" if p.grid else ""
+            lines.append(f"  parameter {p.name} {p.shape[0]}x{p.shape[1]}{grid} = "
+                         f"{p.values.tolist()}")
+        h = self.horizon
+        lines.append({"fixed": f"  horizon T = {h.value}",
+                      "free": f"  horizon T free, guess {h.guess}, in [{h.min}, {h.max}]",
+                      "parameter": f"  horizon T = parameter {h.parameter}"}[h.kind])
+        for g in self.initial_guess:
+            lines.append(f"  initial guess {g.name}: {g.start} -> {g.end}")
+        for term in self.objective:
+            lines.append(f"  objective {term.kind}: {term.expr}")
+        for c in self.constraints:
+            flags = "" if c.at != "path" else \
+                f" (include_first={c.include_first}, include_last={c.include_last})"
+            lines.append(f"  constraint at {c.at}: {c.lower} <= {c.expr} <= {c.upper}{flags}")
+        meth = self.method
+        lines.append(f"  method {meth.type}, N={meth.N}, integrator {meth.integrator}, "
+                     f"steps {meth.steps}, degree {meth.degree}, scheme {meth.scheme}")
+        s = self.solver
+        lines.append(f"  solver {s.name}{' + ' + s.qpsol if s.qpsol else ''} {s.options}")
+        if self.x_current:
+            lines.append(f"  x_current: parameter {self.x_current}")
+        lines.append(f"  export: {', '.join(self.export)}")
+        return "\n".join(lines)

@@ -1,0 +1,138 @@
+"""The JSON Schema of the problem format, and its errors turned into positioned diagnostics."""
+
+from __future__ import annotations
+
+import functools
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+from jsonschema.exceptions import ValidationError, best_match
+
+from impactc.diagnostics import Diagnostic, did_you_mean
+from impactc.source import JsonPath, Source
+
+SCHEMA_NAME = "impactc.schema.json"
+
+
+def schema_text() -> str:
+    """The schema as shipped: inside the wheel, or at the top of a source checkout."""
+    shipped = resources.files("impactc") / "schemas" / SCHEMA_NAME
+    if shipped.is_file():
+        return shipped.read_text(encoding="utf-8")
+    # An editable install runs from the checkout, where the schema lives at the top level.
+    return (Path(__file__).resolve().parent.parent / "schemas" / SCHEMA_NAME).read_text(
+        encoding="utf-8")
+
+
+@functools.cache
+def schema() -> dict[str, Any]:
+    return json.loads(schema_text())
+
+
+@functools.cache
+def _validator(definition: str | None) -> jsonschema.protocols.Validator:
+    root = schema()
+    if definition is not None:
+        root = {"$defs": root["$defs"], "$ref": f"#/$defs/{definition}"}
+    return jsonschema.Draft202012Validator(root)
+
+
+def check_against_schema(source: Source, data: Any, prefix: JsonPath = (),
+                         definition: str | None = None) -> list[Diagnostic]:
+    """Every schema violation in ``data`` (found at ``prefix`` inside ``source``)."""
+    diagnostics = []
+    for error in _validator(definition).iter_errors(data):
+        diagnostics.append(_to_diagnostic(source, prefix, _most_specific(error)))
+    return diagnostics
+
+
+def _most_specific(error: ValidationError) -> ValidationError:
+    """For oneOf/anyOf, the branch error that best explains the failure."""
+    while error.validator in ("oneOf", "anyOf") and error.context:
+        deeper = [e for e in error.context if len(e.absolute_path) > len(error.absolute_path)]
+        type_only = all(e.validator == "type" for e in error.context)
+        if type_only or not deeper:
+            return error
+        error = best_match(deeper)
+    return error
+
+
+def _to_diagnostic(source: Source, prefix: JsonPath, error: ValidationError) -> Diagnostic:
+    path = prefix + tuple(error.absolute_path)
+    message = _message(error)
+    if error.validator == "additionalProperties":
+        unknown = _unknown_keys(error)
+        if unknown:
+            return Diagnostic(source.key_pos(path + (unknown[0],)), message)
+    if error.validator == "propertyNames":
+        return Diagnostic(source.key_pos(path + (error.instance,)), message)
+    return Diagnostic(source.pos(path), message)
+
+
+def _unknown_keys(error: ValidationError) -> list[str]:
+    allowed = error.schema.get("properties", {})
+    return [k for k in error.instance if k not in allowed]
+
+
+def _where(error: ValidationError) -> str:
+    path = list(error.absolute_path)
+    return "'" + path[-1] + "'" if path and isinstance(path[-1], str) else "this value"
+
+
+_TYPE_NAMES = {"string": "a string", "number": "a number", "integer": "an integer",
+               "object": "a mapping", "array": "a list", "boolean": "true or false",
+               "null": "nothing"}
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    if value is None:
+        return "nothing"
+    return repr(value)
+
+
+def _message(error: ValidationError) -> str:
+    kind, value = error.validator, error.validator_value
+    if kind == "additionalProperties":
+        allowed = list(error.schema.get("properties", {}))
+        key = _unknown_keys(error)[0] if _unknown_keys(error) else "?"
+        return (f"unknown key '{key}'{did_you_mean(key, allowed)}; "
+                f"allowed here: {', '.join(allowed)}")
+    if kind == "required":
+        missing = error.message.split("'")[1] if "'" in error.message else "?"
+        return f"missing required key '{missing}'"
+    if kind == "type":
+        wanted = value if isinstance(value, list) else [value]
+        names = " or ".join(_TYPE_NAMES.get(w, w) for w in wanted)
+        return f"{_where(error)} must be {names}, not {_describe(error.instance)}"
+    if kind == "enum":
+        hint = did_you_mean(str(error.instance), [str(v) for v in value])
+        return (f"{_describe(error.instance)} is not one of {', '.join(map(str, value))}{hint}")
+    if kind == "const":
+        return f"{_where(error)} must be {json.dumps(value)}, not {_describe(error.instance)}"
+    if kind == "pattern":
+        return f"{_describe(error.instance)} is not a valid name (a C identifier: letters, " \
+               "digits and '_', not starting with a digit)"
+    if kind == "propertyNames":
+        return f"'{error.instance}' is not a valid name (a C identifier)"
+    if kind in ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"):
+        relation = {"minimum": ">=", "exclusiveMinimum": ">", "maximum": "<=",
+                    "exclusiveMaximum": "<"}[kind]
+        return f"{_where(error)} must be {relation} {value}, not {_describe(error.instance)}"
+    if kind in ("minItems", "maxItems"):
+        return f"{_where(error)} has the wrong number of items ({error.message})"
+    if kind == "minProperties":
+        return f"{_where(error)} needs at least {value} entry"
+    if kind == "uniqueItems":
+        return f"{_where(error)} lists an item twice"
+    if kind in ("oneOf", "anyOf"):
+        return f"{_where(error)} has the wrong form: {error.schema.get('description', '')}"
+    return error.message

@@ -1,0 +1,412 @@
+"""Semantic analysis: schema-valid data to IR 1 (Problem), with every check the schema can't do.
+
+Names, shapes, parameter values, expressions, solver and method choices are checked here;
+every independent error is collected with its position before anything is raised.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from impactc.diagnostics import Collector, did_you_mean
+from impactc.expressions import ExprError, Relation, parse_expression, parse_relation, shape_of
+from impactc.model import Model, ModelSource, build_model, declared_names, model_parameters
+from impactc.problem import (Constraint, Guess, Horizon, Method, Parameter, Problem,
+                             SolverConfig, Term)
+from impactc.solvers import DEFAULT_QPSOL, QPSOLS, SOLVERS
+from impactc.source import JsonPath, Source
+from impactc.validation import ValidatedInput
+
+C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if "
+    "inline int long register restrict return short signed sizeof static struct switch typedef "
+    "union unsigned void volatile while _Bool _Complex _Imaginary".split())
+BUILTINS = {"x": "the stacked differential states", "u": "the stacked controls",
+            "z": "the stacked algebraic states", "t": "time", "T": "the horizon length"}
+EXPORTS = ("c", "python", "simulink", "matlab")
+
+
+def build_problem(validated: ValidatedInput) -> Problem:
+    src, data = validated.source, validated.source.data
+    errors = Collector()
+    _check_name(src, data["name"], errors)
+    model_names = declared_names(validated.model_data)
+    _check_unique_names(src, data, validated.model_where, model_names, errors)
+    symbolic = _symbolic(validated)
+    method = _method(src, data, validated.model_data, errors)
+    parameters = _parameters(src, data, validated, symbolic, method.N, errors)
+    t, T = symbolic.sym("t"), symbolic.sym("T")
+    param_symbols = {p.name: p.symbol for p in parameters}
+    model = build_model(validated.model_data, validated.model_where, param_symbols,
+                        _time_scope(model_names, t, T), errors)
+    if model is None:
+        errors.raise_if_errors()
+    assert model is not None
+    _warn_shadowing(validated.model_where, model_names, errors)
+    scope = _problem_scope(model, param_symbols, t, T, model_names)
+    horizon = _horizon(src, data, parameters, errors)
+    problem = Problem(
+        name=data["name"], description=data.get("description", ""), file=src.file, model=model,
+        parameters=parameters, horizon=horizon,
+        initial_guess=_initial_guess(src, data, model, errors),
+        objective=_objective(src, data, scope, errors),
+        constraints=_constraints(src, data, scope, model, horizon, T, errors),
+        method=method, solver=_solver(src, data, errors),
+        export=tuple(data.get("export", EXPORTS)), t=t, T=T,
+        source_hash=_hash(validated))
+    errors.raise_if_errors()
+    return _with_x_current(problem)
+
+
+def warnings_of(validated: ValidatedInput) -> list:
+    """Warnings only (shadowed built-in names), for `impactc check`."""
+    errors = Collector()
+    _warn_shadowing(validated.model_where, declared_names(validated.model_data), errors)
+    return errors.warnings
+
+
+def _hash(validated: ValidatedInput) -> str:
+    digest = hashlib.sha256()
+    digest.update(repr(validated.source.data).encode())
+    digest.update(repr(validated.model_data).encode())
+    return digest.hexdigest()
+
+
+def _symbolic(validated: ValidatedInput) -> Any:
+    from impactc.external_models import symbolic_type
+    external = (validated.model_data.get("equations") or {}).get("external")
+    return symbolic_type(external, validated.model_where.directory)
+
+
+def _check_name(src: Source, name: str, errors: Collector) -> None:
+    if name in C_KEYWORDS:
+        errors.error(src.pos(("name",)), f"'{name}' is a C keyword and cannot prefix C symbols")
+
+
+def _check_unique_names(src: Source, data: dict, where: ModelSource,
+                        model_names: dict[str, tuple[str, JsonPath]], errors: Collector) -> None:
+    seen: dict[str, str] = {}
+    model = where.source.data if where.prefix == () else src.data["model"]
+    for kind_key, kind in [("differential_states", "state"), ("algebraic_states", "algebraic "
+                           "state"), ("controls", "control"), ("parameters", "parameter")]:
+        for i, item in enumerate(model.get(kind_key) or []):
+            _claim(item["name"], kind, where.pos(kind_key, i, "name"), seen, errors)
+    for name, (kind, path) in model_names.items():
+        if kind in ("output", "constant"):
+            _claim(name, kind, where.pos(*path) if kind != "constant" else where.key_pos(*path),
+                   seen, errors)
+    for name in data.get("parameters") or {}:
+        _claim(name, "parameter", src.key_pos(("parameters", name)), seen, errors)
+
+
+def _claim(name: str, kind: str, position: Any, seen: dict[str, str], errors: Collector) -> None:
+    if name in seen:
+        errors.error(position, f"the name '{name}' is used twice: for a {seen[name]} and for a "
+                     f"{kind} (names are unique across states, controls, outputs, constants "
+                     "and parameters)")
+    else:
+        seen[name] = kind
+
+
+def _warn_shadowing(where: ModelSource, model_names: dict, errors: Collector) -> None:
+    for name, (kind, path) in model_names.items():
+        if name in BUILTINS:
+            errors.warning(where.pos(*path) if kind != "constant" else where.key_pos(*path),
+                           f"the {kind} '{name}' hides the built-in '{name}' "
+                           f"({BUILTINS[name]}) in expressions")
+
+
+def _time_scope(model_names: dict, t: Any, T: Any) -> dict[str, Any]:
+    return {"t": t, "T": T}
+
+
+def _problem_scope(model: Model, params: dict[str, Any], t: Any, T: Any,
+                   model_names: dict) -> dict[str, Any]:
+    scope: dict[str, Any] = {"t": t, "T": T, "x": model.x, "u": model.u, "z": model.z}
+    scope.update({v.name: model.x[i] for i, v in enumerate(model.states)})
+    scope.update({v.name: model.z[i] for i, v in enumerate(model.algebraic)})
+    scope.update({v.name: model.u[i] for i, v in enumerate(model.controls)})
+    scope.update(model.constants)
+    scope.update(model.output_exprs)
+    scope.update(params)
+    return scope
+
+
+# -- parameters --
+
+def _parameters(src: Source, data: dict, validated: ValidatedInput, symbolic: Any, N: int,
+                errors: Collector) -> tuple[Parameter, ...]:
+    result = []
+    for name, spec in (data.get("parameters") or {}).items():
+        shape = _shape(spec.get("shape", 1))
+        grid = spec.get("grid", "")
+        values = _parameter_values(src, ("parameters", name, "value"), spec["value"], shape,
+                                   {"": 1, "control": N, "control+": N + 1}[grid], grid, errors)
+        result.append(Parameter(name, shape, values, grid, symbolic.sym(name, *shape),
+                                spec.get("unit", ""), spec.get("description", "")))
+    for mp in model_parameters(validated.model_data, validated.model_where):
+        value = np.array(mp.value, dtype=float)
+        shape = (value.size, 1) if value.ndim <= 1 else value.shape
+        if not np.all(np.isfinite(value)):
+            errors.error(validated.model_where.source.pos(mp.path + ("value",)),
+                         f"the value of model parameter '{mp.name}' must be finite")
+        result.append(Parameter(mp.name, shape, value.reshape(1, -1, order="F"), "",
+                                symbolic.sym(mp.name, *shape), mp.unit, mp.description))
+    return tuple(result)
+
+
+def _shape(shape: Any) -> tuple[int, int]:
+    return (shape, 1) if isinstance(shape, int) else (shape[0], shape[1])
+
+
+def _parameter_values(src: Source, path: JsonPath, value: Any, shape: tuple[int, int],
+                      copies: int, grid: str, errors: Collector) -> np.ndarray:
+    """One column-major row per grid copy; a value of the parameter's shape fills every copy."""
+    size = shape[0] * shape[1]
+    array = _as_array(value)
+    if array is None:
+        errors.error(src.pos(path), "rows of a matrix value must all have the same length")
+        return np.zeros((copies, size))
+    if not np.all(np.isfinite(array)):
+        errors.error(src.pos(path), "parameter values must be finite numbers")
+    one = _fit(array, shape)
+    if one is not None:
+        return np.tile(one, (copies, 1))
+    if grid and array.ndim >= 1 and array.shape[0] == copies:
+        rows = [_fit(array[k], shape) for k in range(copies)]
+        if all(r is not None for r in rows):
+            return np.array(rows)
+    expected = f"{shape[0]}x{shape[1]}" if shape[1] > 1 else f"{shape[0]}"
+    got = "x".join(str(n) for n in array.shape) or "1"
+    per_grid = f", or {copies} values of that shape (one per grid point)" if grid else ""
+    errors.error(src.pos(path), f"the value has shape {got} but the parameter's shape is "
+                 f"{expected}{per_grid}")
+    return np.zeros((copies, size))
+
+
+def _as_array(value: Any) -> np.ndarray | None:
+    try:
+        return np.array(value, dtype=float)
+    except ValueError:
+        return None
+
+
+def _fit(array: np.ndarray, shape: tuple[int, int]) -> np.ndarray | None:
+    """A value as a column-major row of the shape's size, or None if it doesn't fit."""
+    rows, cols = shape
+    if array.ndim == 0:
+        return np.full(rows * cols, float(array))
+    if array.ndim == 1 and cols == 1 and array.size == rows:
+        return array.copy()
+    if array.ndim == 1 and rows == 1 and array.size == cols:
+        return array.copy()
+    if array.ndim == 2 and array.shape == (rows, cols):
+        return array.flatten(order="F")
+    return None
+
+
+# -- horizon, guesses, objective --
+
+def _horizon(src: Source, data: dict, parameters: tuple[Parameter, ...],
+             errors: Collector) -> Horizon:
+    spec = (data.get("horizon") or {"T": 1.0})["T"]
+    if not isinstance(spec, dict):
+        return Horizon("fixed", value=float(spec))
+    if "parameter" in spec:
+        name = spec["parameter"]
+        match = [p for p in parameters if p.name == name]
+        position = src.pos(("horizon", "T", "parameter"))
+        if not match:
+            errors.error(position, f"unknown parameter '{name}'"
+                         f"{did_you_mean(name, [p.name for p in parameters])}")
+        elif match[0].size != 1 or match[0].grid:
+            errors.error(position, f"the horizon parameter '{name}' must be a scalar without grid")
+        return Horizon("parameter", parameter=name)
+    horizon = Horizon("free", guess=float(spec["guess"]), min=float(spec.get("min", 0.0)),
+                      max=float(spec.get("max", math.inf)))
+    if not horizon.min <= horizon.guess <= horizon.max:
+        errors.error(src.pos(("horizon", "T", "guess")),
+                     f"the guess {horizon.guess} is outside [min, max] = "
+                     f"[{horizon.min}, {horizon.max}]")
+    return horizon
+
+
+def _initial_guess(src: Source, data: dict, model: Model, errors: Collector) -> tuple[Guess, ...]:
+    names = [v.name for v in model.states + model.controls + model.algebraic]
+    guesses = []
+    for name, spec in (data.get("initial_guess") or {}).items():
+        if name not in names:
+            errors.error(src.key_pos(("initial_guess", name)),
+                         f"'{name}' is not a state, control or algebraic state"
+                         f"{did_you_mean(name, names)}")
+            continue
+        start, end = (spec["from"], spec["to"]) if isinstance(spec, dict) else (spec, spec)
+        guesses.append(Guess(name, float(start), float(end)))
+    return tuple(guesses)
+
+
+def _report(src: Source, path: JsonPath, err: ExprError, errors: Collector) -> None:
+    for problem in [err, *getattr(err, "others", [])]:
+        errors.error(src.char_pos(path, problem.offset), problem.message)
+
+
+def _objective(src: Source, data: dict, scope: dict[str, Any],
+               errors: Collector) -> tuple[Term, ...]:
+    terms = []
+    for kind, text in (data.get("objective") or {}).items():
+        path = ("objective", kind)
+        try:
+            expr = parse_expression(str(text), scope)
+        except ExprError as err:
+            _report(src, path, err, errors)
+            continue
+        if shape_of(expr) != (1, 1):
+            rows, cols = shape_of(expr)
+            errors.error(src.pos(path), f"the {kind} objective term must be a scalar, not "
+                         f"{rows}x{cols} (use sumsqr(...) or a quadratic form)")
+            continue
+        terms.append(Term(kind, expr, str(text), src.pos(path)))
+    return tuple(terms)
+
+
+# -- constraints --
+
+def _constraints(src: Source, data: dict, scope: dict[str, Any], model: Model,
+                 horizon: Horizon, T: Any, errors: Collector) -> tuple[Constraint, ...]:
+    decision = [model.x, model.u, model.z, scope["t"]] + ([T] if horizon.kind == "free" else [])
+    result: list[Constraint] = []
+    for i, spec in enumerate(data.get("constraints") or []):
+        path = ("constraints", i, "expr")
+        try:
+            relation = parse_relation(spec["expr"], scope)
+        except ExprError as err:
+            _report(src, path, err, errors)
+            continue
+        common = dict(at=spec.get("at", "path"), text=spec["expr"], position=src.pos(path),
+                      include_first=spec.get("include_first", True),
+                      include_last=spec.get("include_last", True))
+        if spec.get("at", "path") != "path" and ("include_first" in spec or
+                                                 "include_last" in spec):
+            key = "include_first" if "include_first" in spec else "include_last"
+            errors.warning(src.key_pos(("constraints", i, key)),
+                           f"'{key}' only applies to path constraints; ignored at "
+                           f"{spec['at']}")
+        result += [Constraint(expr=e, lower=lo, upper=hi, equality=eq, **common)
+                   for e, lo, hi, eq in _normalize(relation, decision)]
+    return tuple(result)
+
+
+def _is_bound(value: Any, decision: list[Any]) -> bool:
+    if isinstance(value, ca.DM):
+        return True
+    return not any(ca.depends_on(value, d) for d in decision if d.numel() > 0)
+
+
+def _normalize(relation: Relation, decision: list[Any]) -> list[tuple[Any, Any, Any, bool]]:
+    """Constraints as (expr, lower, upper, equality) with bounds free of decision variables."""
+    ops, operands = relation.ops, relation.operands
+    if len(ops) == 2:
+        lo, mid, hi = operands if ops[0] == "<=" else operands[::-1]
+        if _is_bound(lo, decision) and _is_bound(hi, decision):
+            return [_broadcast(mid, lo, hi, False)]
+        return _single("<=", lo, mid, decision) + _single("<=", mid, hi, decision)
+    return _single(ops[0], operands[0], operands[1], decision)
+
+
+def _single(op: str, left: Any, right: Any, decision: list[Any]) -> list[tuple]:
+    inf = ca.DM(math.inf)
+    if _is_bound(right, decision):
+        expr, bound, flipped = left, right, False
+    elif _is_bound(left, decision):
+        expr, bound, flipped = right, left, True
+    else:
+        expr, bound, flipped = left - right, ca.DM(0), False
+    if op == "==":
+        return [_broadcast(expr, bound, bound, True)]
+    upper_side = (op == "<=") != flipped  # expr <= bound
+    return [_broadcast(expr, -inf, bound, False) if upper_side
+            else _broadcast(expr, bound, inf, False)]
+
+
+def _broadcast(expr: Any, lower: Any, upper: Any, equality: bool) -> tuple:
+    n = max(shape_of(expr)[0] * shape_of(expr)[1], shape_of(lower)[0] * shape_of(lower)[1],
+            shape_of(upper)[0] * shape_of(upper)[1])
+
+    def spread(v: Any) -> Any:
+        v = ca.vec(v)
+        return ca.repmat(v, n, 1) if v.numel() == 1 and n > 1 else v
+
+    return spread(expr), spread(lower), spread(upper), equality
+
+
+# -- method and solver --
+
+def _method(src: Source, data: dict, model_data: dict, errors: Collector) -> Method:
+    spec = data["method"]
+    has_alg = bool(model_data.get("algebraic_states"))
+    kind = spec.get("type", "multiple_shooting")
+    integrator = spec.get("integrator", "collocation" if has_alg else "rk4")
+    if has_alg and kind != "direct_collocation" and integrator != "collocation":
+        errors.error(src.pos(("method", "integrator")),
+                     f"the model has algebraic states: the '{integrator}' integrator cannot "
+                     "integrate a DAE; use 'integrator: collocation' or 'type: "
+                     "direct_collocation'")
+    if kind == "direct_collocation" and "integrator" in spec:
+        errors.warning(src.key_pos(("method", "integrator")),
+                       "direct_collocation has no integrator; 'integrator' is ignored")
+    return Method(type=kind, N=spec["N"], integrator=integrator, steps=spec.get("steps", 1),
+                  degree=spec.get("degree", 3), scheme=spec.get("scheme", "radau"))
+
+
+def _solver(src: Source, data: dict, errors: Collector) -> SolverConfig:
+    spec = data.get("solver") or {"name": "sqpmethod"}
+    name = spec["name"]
+    if name not in SOLVERS:
+        errors.error(src.pos(("solver", "name")), f"unknown solver '{name}'"
+                     f"{did_you_mean(name, SOLVERS)}; known: {', '.join(SOLVERS)}")
+    qpsol = spec.get("qpsol", "")
+    if qpsol and name != "sqpmethod":
+        errors.error(src.pos(("solver", "qpsol")), f"'qpsol' only applies to sqpmethod, "
+                     f"not to {name}")
+    elif qpsol and qpsol not in QPSOLS:
+        errors.error(src.pos(("solver", "qpsol")), f"unknown QP solver '{qpsol}'"
+                     f"{did_you_mean(qpsol, QPSOLS)}; known: {', '.join(QPSOLS)}")
+    if name == "sqpmethod" and not qpsol:
+        qpsol = DEFAULT_QPSOL
+    return SolverConfig(name, qpsol, dict(spec.get("options", {})),
+                        dict(spec.get("qpsol_options", {})), src.pos(("solver", "name")))
+
+
+def _with_x_current(problem: Problem) -> Problem:
+    """Find the parameter that an initial equality pins the state to (x == x_meas)."""
+    x = problem.model.x
+    for c in problem.constraints:
+        if c.at != "t0" or not c.equality or c.expr.shape[0] != x.shape[0]:
+            continue
+        for p in problem.parameters:
+            if p.size != x.shape[0] or p.grid:
+                continue
+            if _equates(c, x, p.symbol):
+                from dataclasses import replace
+                return replace(problem, x_current=p.name)
+    return problem
+
+
+def _equates(c: Constraint, x: Any, p: Any) -> bool:
+    g = c.expr - c.lower
+    if ca.depends_on(g, x) is False or not ca.jacobian(g, x).is_constant():
+        return False
+    if not np.allclose(np.array(ca.evalf(ca.jacobian(g, x))), np.eye(x.shape[0])):
+        return False
+    others = [s for s in ca.symvar(g) if not (ca.depends_on(x, s) or ca.depends_on(ca.vec(p), s))]
+    if others:
+        return False
+    residual = ca.Function("r", [x, p], [ca.substitute(g, x, ca.vec(p))])
+    rng = np.random.default_rng(0)
+    value = residual(rng.standard_normal(x.shape), rng.standard_normal(p.shape))
+    return bool(np.allclose(np.array(value), 0))
