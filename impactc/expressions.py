@@ -69,6 +69,10 @@ _CMPOPS: dict[type, tuple[str, Callable[[Any, Any], Any]]] = {
     ast.GtE: (">=", lambda a, b: a >= b), ast.Lt: ("<", lambda a, b: a < b),
     ast.Gt: (">", lambda a, b: a > b),
 }
+_OTHER_OPERATORS: dict[type, str] = {
+    ast.FloorDiv: "//", ast.Mod: "%", ast.LShift: "<<", ast.RShift: ">>", ast.BitOr: "|",
+    ast.BitXor: "^", ast.BitAnd: "&",
+}
 _REFUSED: dict[type, str] = {
     ast.Lambda: "a lambda", ast.ListComp: "a comprehension", ast.SetComp: "a comprehension",
     ast.DictComp: "a comprehension", ast.GeneratorExp: "a comprehension",
@@ -121,7 +125,9 @@ class _Parser:
             tree = ast.parse("(" + self.text + "\n)", mode="eval")
         except SyntaxError as err:
             offset = max((err.offset or 1) - 2, 0)
-            if err.lineno and err.lineno > 1:
+            if err.lineno and err.lineno > len(self._line_starts):
+                offset = len(self.text.rstrip())  # the text ended too early
+            elif err.lineno and err.lineno > 1:
                 offset = self._line_starts[min(err.lineno - 1, len(self._line_starts) - 1)] + \
                     max((err.offset or 1) - 1, 0)
             raise ExprError(min(offset, len(self.text)),
@@ -133,13 +139,17 @@ class _Parser:
 
     def check(self, root: ast.expr) -> None:
         problems: list[ExprError] = []
-        called = {id(n.func) for n in ast.walk(root) if isinstance(n, ast.Call)}
+        called = {id(n.func) for n in ast.walk(root)
+                  if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)}
         for node in ast.walk(root):
             if id(node) in called or not hasattr(node, "lineno"):
                 continue  # a call's name is checked with the call; bare parts with their owner
             problem = self._refusal(node)
             if problem and not any(p.message == problem for p in problems):
-                problems.append(ExprError(self.offset(node), problem))
+                at = self.offset(node)
+                if isinstance(node, ast.BinOp) and type(node.op) not in _BINOPS:
+                    at = self.operator_offset(node, _OTHER_OPERATORS.get(type(node.op), " "))
+                problems.append(ExprError(at, problem))
         if problems:
             problems.sort(key=lambda p: p.offset)
             first = problems[0]
@@ -161,6 +171,8 @@ class _Parser:
             if isinstance(node.value, ast.Call):
                 return "indexing the result of a call is not allowed"
         elif isinstance(node, ast.Constant):
+            if isinstance(node.value, str):
+                return "a string is not allowed in an expression"
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
                 return f"{node.value!r} is not a number"
         elif isinstance(node, ast.BinOp) and type(node.op) not in _BINOPS:
@@ -332,7 +344,7 @@ def parse_relation(text: str, scope: Mapping[str, Any]) -> Relation:
         raise ExprError(parser.offset(tree), "a chained constraint has at most two comparisons")
     nodes = [tree.left, *tree.comparators]
     operands = tuple(_as_casadi(parser.build(n)) for n in nodes)
-    for left, right, node in zip(operands, operands[1:], nodes[1:]):
+    for left, right, node in zip(operands, operands[1:], nodes[1:], strict=False):
         if not _broadcastable(left, right):
             raise ExprError(parser.offset(node), f"shape mismatch in the comparison: "
                             f"{_shape_text(left)} and {_shape_text(right)}")

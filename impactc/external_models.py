@@ -22,7 +22,7 @@ def _load_function(kind: str, path: str, mtime: float) -> tuple[Any, dict[str, l
     dae = ca.DaeBuilder(Path(path).stem, path, {})
     inputs = [name for name, n in (("x", dae.nx()), ("u", dae.nu()), ("p", dae.np()))
               if n > 0]
-    outputs = ["ode"] + (["ydef"] if dae.ny() > 0 else [])
+    outputs = ["ode"] + (["y"] if dae.ny() > 0 else [])
     function = dae.create("fmu_model", inputs, outputs)
     names = {"x": dae.x(), "u": dae.u(), "p": dae.p(), "y": dae.y()}
     return function, names
@@ -80,7 +80,6 @@ def build_external(external: dict, where: Any, common: dict, parameters: Mapping
             return None
         arguments[name] = stacked[name]
     results = function.call(arguments)
-    results = {("y" if k == "ydef" else k): v for k, v in results.items()}
     unknown = [k for k in results if k not in OUTPUTS]
     if unknown or "ode" not in results:
         errors.error(where.pos(*path), f"the Function needs an output 'ode' (and optionally "

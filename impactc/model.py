@@ -159,7 +159,8 @@ def build_constants(data: dict, where: ModelSource, errors: Collector) -> dict[s
 def build_model(data: dict, where: ModelSource, parameters: Mapping[str, Any],
                 time: Mapping[str, Any], errors: Collector) -> Model | None:
     """Build the model; ``parameters`` maps parameter names to their symbols, ``time`` t and T."""
-    states, algebraic = _variables(data, "differential_states"), _variables(data, "algebraic_states")
+    states = _variables(data, "differential_states")
+    algebraic = _variables(data, "algebraic_states")
     controls, outputs = _variables(data, "controls"), _variables(data, "outputs")
     external = (data.get("equations") or {}).get("external")
     symbolic = symbolic_type(external, where.directory)
@@ -181,8 +182,9 @@ def build_model(data: dict, where: ModelSource, parameters: Mapping[str, Any],
     outputs = outputs or tuple(Variable(name) for name in output_exprs)
     ode = _build_ode(inline.get("ode") or {}, states, scope, where, errors)
     alg = _build_alg(inline.get("alg") or [], algebraic, scope, where, errors)
-    if ode is None or alg is None:
-        return None
+    # After an error, go on with zeros so that the rest of the file is still checked.
+    ode = ca.DM.zeros(len(states)) if ode is None else ode
+    alg = ca.DM.zeros(len(algebraic)) if alg is None else alg
     return Model(outputs=outputs, ode=ode, alg=alg, output_exprs=output_exprs, **common)
 
 

@@ -52,11 +52,12 @@ def check_against_schema(source: Source, data: Any, prefix: JsonPath = (),
 def _most_specific(error: ValidationError) -> ValidationError:
     """For oneOf/anyOf, the branch error that best explains the failure."""
     while error.validator in ("oneOf", "anyOf") and error.context:
-        deeper = [e for e in error.context if len(e.absolute_path) > len(error.absolute_path)]
-        type_only = all(e.validator == "type" for e in error.context)
-        if type_only or not deeper:
+        # Branches that failed only on the value's type are the ones the user did not mean.
+        meant = [e for e in error.context if e.validator != "type"
+                 or len(e.absolute_path) > len(error.absolute_path)]
+        if not meant:
             return error
-        error = best_match(deeper)
+        error = best_match(meant)
     return error
 
 

@@ -16,8 +16,16 @@ import numpy as np
 from impactc.diagnostics import Collector, did_you_mean
 from impactc.expressions import ExprError, Relation, parse_expression, parse_relation, shape_of
 from impactc.model import Model, ModelSource, build_model, declared_names, model_parameters
-from impactc.problem import (Constraint, Guess, Horizon, Method, Parameter, Problem,
-                             SolverConfig, Term)
+from impactc.problem import (
+    Constraint,
+    Guess,
+    Horizon,
+    Method,
+    Parameter,
+    Problem,
+    SolverConfig,
+    Term,
+)
 from impactc.solvers import DEFAULT_QPSOL, QPSOLS, SOLVERS
 from impactc.source import JsonPath, Source
 from impactc.validation import ValidatedInput

@@ -129,6 +129,7 @@ def _convert(node: yaml.Node, path: JsonPath, source: Source, errors: list[Diagn
     if isinstance(node, yaml.MappingNode):
         return _convert_mapping(node, path, source, errors)
     if isinstance(node, yaml.SequenceNode):
+        _check_tag(node, _CORE + "seq", position, errors)
         return [_convert(item, path + (i,), source, errors, None)
                 for i, item in enumerate(node.value)]
     return _convert_scalar(node, position, errors)

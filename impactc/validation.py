@@ -30,7 +30,7 @@ def validate(source: Source) -> ValidatedInput:
     shown = str(Path(source.file).parent / model["file"])
     try:
         model_source = load_source(model_path, display_name=shown)
-    except ProblemError as err:
+    except ProblemError:
         if not model_path.is_file():
             raise ProblemError([Diagnostic(source.pos(("model", "file")),
                                            f"model file not found: {model['file']}")]) from None

@@ -1,0 +1,82 @@
+"""The `impactc check` command: summary lines, JSON, exit codes, no tracebacks."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from impactc import __version__
+
+from conftest import PROBLEMS, ROOT, run_cli
+
+
+def test_check_all_examples_prints_one_summary_line_each() -> None:
+    result = run_cli("check", *[str(p.relative_to(ROOT)) for p in PROBLEMS])
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert len(lines) == len(PROBLEMS)
+    motor = next(line for line in lines if line.startswith("problems/motor.yaml"))
+    assert "nx=2 nu=1 nz=0 np=14 N=50 method=multiple_shooting solver=sqpmethod+qrqp" in motor
+
+
+def test_check_reports_errors_with_positions_and_exit_1() -> None:
+    bad = ROOT / "tests" / "invalid" / "unknown_top_key.yaml"
+    result = run_cli("check", str(bad))
+    assert result.returncode == 1
+    assert f"{bad}:22:1: error: unknown key 'horizn'" in result.stderr
+    assert "Traceback" not in result.stderr + result.stdout
+
+
+def test_check_exits_1_if_any_file_is_invalid() -> None:
+    result = run_cli("check", "problems/motor.yaml", "tests/invalid/N_zero.yaml")
+    assert result.returncode == 1
+    assert result.stdout.startswith("problems/motor.yaml: ok")
+
+
+def test_check_json() -> None:
+    result = run_cli("check", "--json", "problems/motor.yaml", "tests/invalid/N_zero.yaml")
+    assert result.returncode == 1
+    good, bad = json.loads(result.stdout)
+    assert good["ok"] and good["summary"]["nx"] == 2 and good["summary"]["N"] == 50
+    assert not bad["ok"] and bad["diagnostics"][0]["line"] == 31
+
+
+def test_check_dump_prints_the_problem() -> None:
+    result = run_cli("check", "--dump", "problems/motor.yaml")
+    assert result.returncode == 0
+    assert "domega/dt = ((-12.5*omega)+(230*v))" in result.stdout
+    assert "x_current: parameter x_meas" in result.stdout
+
+
+def test_version() -> None:
+    result = run_cli("--version")
+    assert result.returncode == 0 and __version__ in result.stdout
+
+
+def test_usage_error_exits_2() -> None:
+    assert run_cli("check").returncode == 2
+    assert run_cli("no-such-command").returncode == 2
+
+
+def test_no_traceback_for_any_invalid_file() -> None:
+    files = sorted(str(p) for p in (ROOT / "tests" / "invalid").glob("*.yaml"))
+    result = run_cli("check", *files)
+    assert result.returncode == 1
+    assert "Traceback" not in result.stderr and "internal error" not in result.stderr
+    assert result.stderr.count(": error: ") >= len(files)
+
+
+def test_missing_file_is_an_input_error(tmp_path: Path) -> None:
+    result = run_cli("check", str(tmp_path / "nope.yaml"))
+    assert result.returncode == 1 and "cannot read file" in result.stderr
+
+
+def test_shadowing_a_builtin_name_warns(tmp_path: Path) -> None:
+    text = (ROOT / "problems" / "min_time.yaml").read_text()
+    text = text.replace("{name: p, unit: m}", "{name: t, unit: m}").replace("p: v", "t: v")
+    text = text.replace("p: {from: 0, to: 1}", "t: {from: 0, to: 1}").replace("p == 1", "t == 1")
+    path = tmp_path / "shadow.yaml"
+    path.write_text(text)
+    result = run_cli("check", str(path))
+    assert result.returncode == 0, result.stderr
+    assert "warning: the state 't' hides the built-in 't' (time)" in result.stderr
