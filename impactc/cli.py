@@ -87,3 +87,45 @@ def check(files: tuple[str, ...], as_json: bool, dump: bool) -> int:
                 if dump:
                     click.echo(result.problem.dump())
     return 0 if all(r.ok for r in results) else EXIT_INPUT
+
+
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
+              help="Override a parameter; VALUE is JSON (--set x_s=[-3,0]).")
+@click.option("--solver", help="Override the solver (sqpmethod, ipopt, clarabel, ...).")
+@click.option("--qpsol", help="Override the QP solver of sqpmethod.")
+@click.option("--method", type=click.Choice(["multiple_shooting", "single_shooting",
+                                             "direct_collocation"]))
+@click.option("--N", "N", type=click.IntRange(min=1), help="Override the number of intervals.")
+@click.option("--integrator", type=click.Choice(["rk4", "euler", "collocation"]))
+@click.option("--plot", type=click.Path(dir_okay=False), help="Plot the solution to a PNG.")
+@_guarded
+def solve(file: str, as_json: bool, sets: tuple[str, ...], solver: str | None,
+          qpsol: str | None, method: str | None, N: int | None, integrator: str | None,
+          plot: str | None) -> int:
+    """Solve the problem once in Python and report the solution."""
+    from impactc.overrides import OverrideError, Overrides
+    from impactc.pipeline import compile_nlp
+    from impactc.solve import Solver
+    try:
+        overrides = Overrides(Overrides.parse_sets(sets), solver, qpsol, method, N, integrator)
+        nlp = compile_nlp(file, overrides)
+    except OverrideError as err:
+        raise click.UsageError(str(err)) from None
+    result = Solver(nlp).solve()
+    if as_json:
+        click.echo(json.dumps(result.to_json(nlp)))
+    else:
+        from impactc.report import text_report
+        click.echo(text_report(nlp, result))
+    if plot:
+        from impactc.plot import plot_solution
+        plot_solution(nlp, result, plot)
+        if not as_json:
+            click.echo(f"plot written to {plot}")
+    if not result.success:
+        click.echo(f"impactc: solver failed: {result.status}", err=True)
+        return EXIT_SOLVER
+    return 0

@@ -13,7 +13,7 @@ from typing import Any
 
 import casadi as ca
 
-from impactc.diagnostics import Collector, did_you_mean
+from impactc.diagnostics import Collector, Position, did_you_mean
 from impactc.expressions import ExprError, parse_expression, shape_of
 from impactc.external_models import build_external, symbolic_type
 from impactc.source import JsonPath, Source
@@ -51,6 +51,9 @@ class Model:
     output_exprs: Mapping[str, Any]
     constants: Mapping[str, Any]
     parameters: tuple[ModelParameter, ...]
+    # where each ODE right-hand side / algebraic equation was written (for messages)
+    ode_positions: tuple[Position, ...] = ()
+    alg_positions: tuple[Position, ...] = ()
     external: str = ""  # "", "casadi_serialized" or "fmu"
     external_file: str = ""
     symbolic: Any = field(default=ca.SX)
@@ -185,7 +188,11 @@ def build_model(data: dict, where: ModelSource, parameters: Mapping[str, Any],
     # After an error, go on with zeros so that the rest of the file is still checked.
     ode = ca.DM.zeros(len(states)) if ode is None else ode
     alg = ca.DM.zeros(len(algebraic)) if alg is None else alg
-    return Model(outputs=outputs, ode=ode, alg=alg, output_exprs=output_exprs, **common)
+    ode_positions = tuple(where.pos("equations", "inline", "ode", v.name) for v in states)
+    alg_positions = tuple(where.pos("equations", "inline", "alg", i)
+                          for i in range(len(algebraic)))
+    return Model(outputs=outputs, ode=ode, alg=alg, output_exprs=output_exprs,
+                 ode_positions=ode_positions, alg_positions=alg_positions, **common)
 
 
 def _stacked(symbolic: Any, kind: str, variables: tuple[Variable, ...]) -> Any:

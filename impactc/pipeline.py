@@ -4,19 +4,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from impactc.nlp import Nlp
+from impactc.overrides import Overrides, apply_parameters, apply_to_source
 from impactc.problem import Problem
 from impactc.semantics import build_problem
 from impactc.source import load_source
-from impactc.validation import ValidatedInput, validate
+from impactc.transcription import transcribe
+from impactc.validation import validate
 
 
-def check_file(path: str | Path) -> tuple[ValidatedInput, Problem]:
+def load_problem(path: str | Path, overrides: Overrides | None = None) -> Problem:
     """source -> validation -> problem (IR 1); raises ProblemError with every diagnostic."""
-    source = load_source(path)
-    validated = validate(source)
-    problem = build_problem(validated)
-    return validated, problem
+    overrides = overrides or Overrides()
+    source = apply_to_source(load_source(path), overrides)
+    validated = apply_parameters(validate(source), overrides.parameters)
+    return build_problem(validated)
 
 
-def load_problem(path: str | Path) -> Problem:
-    return check_file(path)[1]
+def compile_nlp(path: str | Path, overrides: Overrides | None = None) -> Nlp:
+    """source -> validation -> problem -> transcription (IR 2)."""
+    return transcribe(load_problem(path, overrides))

@@ -21,6 +21,7 @@ class QpsolInfo:
     name: str
     codegen: bool
     options: dict[str, Any] = field(default_factory=dict)
+    sqp_options: dict[str, Any] = field(default_factory=dict)  # what sqpmethod needs with it
     note: str = ""
 
 
@@ -45,19 +46,52 @@ SOLVERS: dict[str, SolverInfo] = {
     "piqp": SolverInfo("piqp", "qp", False, "piqp"),
 }
 
+_QUIET_QP = {"error_on_fail": False}
 QPSOLS: dict[str, QpsolInfo] = {
-    "qrqp": QpsolInfo("qrqp", True, {"print_iter": False, "print_header": False,
-                                     "error_on_fail": False}),
-    "osqp": QpsolInfo("osqp", True, {"error_on_fail": False,
-                                     "osqp": {"verbose": False, "eps_abs": 1e-9,
-                                              "eps_rel": 1e-9, "polish": True,
-                                              "max_iter": 100000}}),
-    "hpipm": QpsolInfo("hpipm", True, {"error_on_fail": False}),
-    "daqp": QpsolInfo("daqp", True, {"error_on_fail": False}),
-    "piqp": QpsolInfo("piqp", False, {"error_on_fail": False}),
-    "proxqp": QpsolInfo("proxqp", False, {"error_on_fail": False}),
-    "ipqp": QpsolInfo("ipqp", True, {"error_on_fail": False, "print_iter": False,
-                                     "print_header": False}),
+    "qrqp": QpsolInfo("qrqp", True, {**_QUIET_QP, "print_iter": False, "print_header": False}),
+    "osqp": QpsolInfo("osqp", False, {**_QUIET_QP, "osqp": {
+        "verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True,
+        "max_iter": 100000}}, note="needs convex QP subproblems (a convex objective and "
+        "linear constraints); it fails on an indefinite Hessian"),
+    # hpipm finds the stage structure itself in our stage-wise ordering of w and g
+    "hpipm": QpsolInfo("hpipm", False, _QUIET_QP),
+    # daqp is a dual active-set method: it needs a positive definite Hessian
+    "daqp": QpsolInfo("daqp", False, {**_QUIET_QP, "daqp": {"eps_prox": 1e-6}},
+                      {"convexify_strategy": "eigen-clip"},
+                      note="convergence is linear with the convexified Hessian"),
+    "piqp": QpsolInfo("piqp", False, _QUIET_QP),
+    "proxqp": QpsolInfo("proxqp", False, {**_QUIET_QP, "proxqp": {"eps_abs": 1e-9}},
+                        note="slow on some nonlinear problems"),
+    # ipqp's default LDL factorization breaks down on the KKT systems of nonconvex steps
+    "ipqp": QpsolInfo("ipqp", True, {**_QUIET_QP, "print_iter": False, "print_header": False,
+                                     "print_info": False, "linear_solver": "qr"}),
 }
 
 DEFAULT_QPSOL = "qrqp"
+
+
+def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    """Nested dictionaries merged: the user's options win, plugin sub-dicts are combined."""
+    merged = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def solver_options(config: Any, nlp: Any) -> dict[str, Any]:
+    """The options the solver is created with: our defaults, then the file's options."""
+    info = SOLVERS[config.name]
+    options = _merge(info.options, config.options)
+    if config.name == "sqpmethod":
+        qp = QPSOLS[config.qpsol or DEFAULT_QPSOL]
+        options = _merge({"qpsol": qp.name, **qp.sqp_options,
+                          "qpsol_options": _merge(qp.options, config.qpsol_options)}, options)
+    return options
+
+
+def qp_backends() -> dict[str, Any]:
+    from impactc.qp_backends import ClarabelBackend, PiqpBackend
+    return {"clarabel": ClarabelBackend, "piqp": PiqpBackend}

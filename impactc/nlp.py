@@ -1,0 +1,85 @@
+"""IR 2: the nonlinear program, from which both the Python solve and the C export are built.
+
+    minimize f(w, p)  subject to  lbg(p) <= g(w, p) <= ubg(p),  lbw(p) <= w <= ubw(p)
+
+w is ordered stage by stage ([x0 (z0) u0 x1 (z1) u1 ... xN (zN)], then T when free) and g
+stage by stage ([gap0 con0 gap1 con1 ... conN]), the order that structure-exploiting
+solvers (hpipm, fatrop) detect.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from impactc.problem import Method, Problem
+
+
+@dataclass(frozen=True)
+class Nlp:
+    problem: Problem
+    method: Method
+    w: Any
+    p: Any
+    f: Any
+    g: Any
+    lbg: Any
+    ubg: Any
+    lbw: Any
+    ubw: Any
+    w0: np.ndarray
+    X: Any  # nx x (N+1) states at the grid points, as expressions of w (and p)
+    U: Any  # nu x N
+    Z: Any  # nz x (N+1)
+    T: Any  # the horizon length, as an expression of w and p
+    p_index: dict[str, np.ndarray]  # parameter -> (copies, size) indices into p
+    p_default: np.ndarray
+    # (first row, last row + 1, what it is) for every block of g, for messages
+    g_blocks: tuple[tuple[int, int, str], ...] = ()
+    stage_sizes: dict[str, list[int]] = field(default_factory=dict)  # nx, nu, ng per stage
+
+    @property
+    def N(self) -> int:
+        return self.method.N
+
+    @property
+    def nw(self) -> int:
+        return int(self.w.shape[0])
+
+    @property
+    def ng(self) -> int:
+        return int(self.g.shape[0])
+
+    def parameter_vector(self, values: dict[str, Any] | None = None) -> np.ndarray:
+        """The default parameter vector with ``values`` (name -> array-like) applied."""
+        p = self.p_default.copy()
+        for name, value in (values or {}).items():
+            index = self.p_index[name]
+            array = np.asarray(value, dtype=float)
+            copies, size = index.shape
+            if array.size == size:
+                p[index] = np.tile(array.reshape(-1, order="F"), (copies, 1))
+            else:
+                p[index] = array.reshape(copies, size)
+        return p
+
+    def functions(self) -> dict[str, ca.Function]:
+        """The named CasADi Functions of the NLP."""
+        w, p = self.w, self.p
+        return {
+            "nlp": ca.Function("nlp", [w, p], [self.f, self.g], ["w", "p"], ["f", "g"]),
+            "bounds": ca.Function("bounds", [p], [self.lbw, self.ubw, self.lbg, self.ubg],
+                                  ["p"], ["lbw", "ubw", "lbg", "ubg"]),
+            "trajectories": ca.Function("trajectories", [w, p], [self.X, self.U, self.Z, self.T],
+                                        ["w", "p"], ["X", "U", "Z", "T"]),
+        }
+
+    def to_json(self) -> dict[str, Any]:
+        """A readable summary of the layout, for --dump-ir."""
+        return {"name": self.problem.name, "method": self.method.__dict__, "nw": self.nw,
+                "ng": self.ng, "np": int(self.p.shape[0]),
+                "parameters": {k: v.tolist() for k, v in self.p_index.items()},
+                "g_blocks": [list(b) for b in self.g_blocks], "stage_sizes": self.stage_sizes}

@@ -1,0 +1,93 @@
+"""Command-line overrides (--set, --solver, --method, ...) applied to the file's data.
+
+They are applied before semantic analysis, so that an overridden value is checked exactly
+like one written in the file.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from impactc.diagnostics import did_you_mean
+from impactc.source import Source
+from impactc.validation import ValidatedInput
+
+
+class OverrideError(ValueError):
+    """A malformed or unknown override: a usage error."""
+
+
+@dataclass(frozen=True)
+class Overrides:
+    parameters: dict[str, Any] = field(default_factory=dict)
+    solver: str | None = None
+    qpsol: str | None = None
+    method: str | None = None
+    N: int | None = None
+    integrator: str | None = None
+
+    @staticmethod
+    def parse_sets(sets: tuple[str, ...]) -> dict[str, Any]:
+        values: dict[str, Any] = {}
+        for item in sets:
+            name, sep, text = item.partition("=")
+            if not sep or not name:
+                raise OverrideError(f"--set takes NAME=VALUE, got '{item}'")
+            try:
+                values[name.strip()] = json.loads(text)
+            except json.JSONDecodeError as err:
+                raise OverrideError(f"--set {name}: VALUE must be JSON (a number or a list), "
+                                    f"got '{text}' ({err.msg})") from None
+        return values
+
+
+def apply_to_source(source: Source, o: Overrides) -> Source:
+    """Method and solver overrides on the problem file's own data."""
+    data = copy.deepcopy(source.data)
+    if isinstance(data, dict):
+        method = data.setdefault("method", {})
+        if isinstance(method, dict):
+            for key, value in (("type", o.method), ("N", o.N), ("integrator", o.integrator)):
+                if value is not None:
+                    method[key] = value
+        if o.solver is not None or o.qpsol is not None:
+            solver = data.get("solver") if isinstance(data.get("solver"), dict) else {}
+            name = o.solver or solver.get("name", "sqpmethod")
+            if name != solver.get("name"):
+                solver = {"name": name}  # options belong to the solver they were written for
+            if o.qpsol is not None:
+                solver["qpsol"] = o.qpsol
+                solver.pop("qpsol_options", None)
+            data["solver"] = solver
+    return Source(source.file, data, source.nodes)
+
+
+def apply_parameters(validated: ValidatedInput, values: dict[str, Any]) -> ValidatedInput:
+    """--set values on problem parameters or on the model's parameters."""
+    if not values:
+        return validated
+    data = copy.deepcopy(validated.source.data)
+    model_data = copy.deepcopy(validated.model_data)
+    problem_params = data.get("parameters") or {}
+    model_params = {p["name"]: p for p in model_data.get("parameters") or []}
+    for name, value in values.items():
+        if name in problem_params:
+            problem_params[name]["value"] = value
+        elif name in model_params:
+            model_params[name]["value"] = value
+        else:
+            known = list(problem_params) + list(model_params)
+            raise OverrideError(f"--set: unknown parameter '{name}'{did_you_mean(name, known)}"
+                                f"; parameters: {', '.join(known) or 'none'}")
+    source = Source(validated.source.file, data, validated.source.nodes)
+    if validated.model_where.source is validated.source:
+        model_data = data["model"]
+        where = type(validated.model_where)(source, validated.model_where.prefix)
+    else:
+        model_source = Source(validated.model_where.source.file, model_data,
+                              validated.model_where.source.nodes)
+        where = type(validated.model_where)(model_source, ())
+    return ValidatedInput(source, model_data, where)

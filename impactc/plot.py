@@ -1,0 +1,37 @@
+"""--plot: states and controls against time, labelled with names and units."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from impactc.nlp import Nlp
+from impactc.solve import SolveResult
+
+
+def plot_solution(nlp: Nlp, result: SolveResult, path: str | Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    model, N = nlp.problem.model, nlp.N
+    t = np.linspace(0, result.T, N + 1)
+    panels = [(v, result.X[i], "state") for i, v in enumerate(model.states)]
+    panels += [(v, result.U[i], "control") for i, v in enumerate(model.controls)]
+    panels += [(v, result.Z[i], "algebraic") for i, v in enumerate(model.algebraic)]
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(7, 1.8 * len(panels) + 0.6),
+                             squeeze=False)
+    for ax, (variable, values, kind) in zip(axes[:, 0], panels, strict=True):
+        if kind == "control":
+            ax.step(t, np.append(values, values[-1]), where="post", color="tab:orange")
+        else:
+            ax.plot(t, values, marker=".", color="tab:blue" if kind == "state" else "tab:green")
+        unit = f" [{variable.unit}]" if variable.unit else ""
+        ax.set_ylabel(f"{variable.name}{unit}")
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(f"{nlp.problem.name}: {result.status}, objective {result.objective:.6g}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

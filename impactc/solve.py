@@ -1,0 +1,111 @@
+"""The Python solve: an Nlp and a solver configuration in, a SolveResult out."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from impactc.diagnostics import Diagnostic, Position, ProblemError
+from impactc.nlp import Nlp
+from impactc.problem import SolverConfig
+from impactc.qp import nonlinear_terms
+from impactc.solvers import QPSOLS, SOLVERS, qp_backends, solver_options
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    success: bool
+    status: str
+    objective: float
+    iterations: int
+    t_wall: float
+    T: float
+    w: np.ndarray
+    X: np.ndarray  # nx x (N+1)
+    U: np.ndarray  # nu x N
+    Z: np.ndarray  # nz x (N+1)
+    solver: str
+
+    def trajectories(self, nlp: Nlp) -> dict[str, dict[str, list[float]]]:
+        m = nlp.problem.model
+        return {"x_opt": {v.name: self.X[i].tolist() for i, v in enumerate(m.states)},
+                "u_opt": {v.name: self.U[i].tolist() for i, v in enumerate(m.controls)},
+                "z_opt": {v.name: self.Z[i].tolist() for i, v in enumerate(m.algebraic)}}
+
+    def to_json(self, nlp: Nlp) -> dict[str, Any]:
+        return {"success": self.success, "status": self.status, "objective": self.objective,
+                "iterations": self.iterations, "t_wall": self.t_wall, "T": self.T,
+                "solver": self.solver, "N": nlp.N, **self.trajectories(nlp)}
+
+
+class Solver:
+    """A solver built once for an Nlp; call it with a parameter vector (and a start)."""
+
+    def __init__(self, nlp: Nlp, config: SolverConfig | None = None):
+        self.nlp = nlp
+        self.config = config or nlp.problem.solver
+        info = SOLVERS[self.config.name]
+        if info.accepts == "qp":
+            self._refuse_if_not_qp()
+        functions = nlp.functions()
+        expand = nlp.problem.model.symbolic is ca.SX
+        self._bounds = functions["bounds"].expand() if expand else functions["bounds"]
+        self._trajectories = functions["trajectories"]
+        self._backend = self._make_backend(info.backend, expand)
+
+    def _refuse_if_not_qp(self) -> None:
+        reasons = nonlinear_terms(self.nlp.problem)
+        if reasons:
+            name = self.config.name
+            position = self.config.position or Position(self.nlp.problem.file, 1, 1)
+            intro = Diagnostic(position, f"'{name}' solves QPs only, and this problem is not "
+                               "a QP; use sqpmethod or ipopt, or make the problem a QP")
+            raise ProblemError([intro] + [Diagnostic(r.position, f"(not a QP) {r.message}")
+                                          for r in reasons])
+
+    def _make_backend(self, backend: str, expand: bool) -> Any:
+        nlp, config = self.nlp, self.config
+        problem = {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
+        options = solver_options(config, nlp)
+        if backend == "nlpsol":
+            return ca.nlpsol("solver", config.name, problem, {"expand": expand, **options})
+        if backend == "conic":
+            return ca.qpsol("solver", config.name, problem, {"expand": expand, **options})
+        return qp_backends()[backend](nlp, options)
+
+    def bounds(self, p: np.ndarray) -> list[np.ndarray]:
+        return [np.array(b).ravel() for b in self._bounds(p)]
+
+    def solve(self, p: np.ndarray | None = None, w0: np.ndarray | None = None) -> SolveResult:
+        p = self.nlp.p_default if p is None else p
+        w0 = self.nlp.w0 if w0 is None else w0
+        lbw, ubw, lbg, ubg = self.bounds(p)
+        start = time.perf_counter()
+        if isinstance(self._backend, ca.Function):
+            out = self._backend(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+            t_wall = time.perf_counter() - start
+            stats = self._backend.stats()
+            w, f = np.array(out["x"]).ravel(), float(out["f"])
+            success = bool(stats.get("success", False))
+            status = str(stats.get("return_status", "unknown"))
+            iterations = int(stats.get("iter_count", stats.get("n_iter", 0)) or 0)
+        else:
+            w, f, success, status, iterations = self._backend.solve(w0, p, lbw, ubw, lbg, ubg)
+            t_wall = time.perf_counter() - start
+        X, U, Z, T = (np.array(v) for v in self._trajectories(w, p))
+        m, N = self.nlp.problem.model, self.nlp.N
+        return SolveResult(success, status, f, iterations, t_wall, float(T.ravel()[0]), w,
+                           X.reshape(m.nx, N + 1), U.reshape(m.nu, N),
+                           Z.reshape(m.nz, N + 1), self.describe())
+
+    def describe(self) -> str:
+        c = self.config
+        return f"{c.name}+{c.qpsol}" if c.qpsol and c.name == "sqpmethod" else c.name
+
+
+def known_qpsols() -> list[str]:
+    return list(QPSOLS)

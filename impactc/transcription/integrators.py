@@ -1,0 +1,86 @@
+"""One-interval integrators: x(t0) -> x(t0 + T/N), with the integral term as a quadrature.
+
+Every integrator is a CasADi Function  I(x0, u, z0, ps, t0, T) -> (xf, qf, zf), where ps is
+the stage parameter vector and z0 a guess for the algebraic states (used by collocation).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import casadi as ca
+
+from impactc.transcription.stages import Stage
+
+
+def explicit(stage: Stage, N: int, steps: int, scheme: str) -> ca.Function:
+    """RK4 or explicit Euler with ``steps`` equal steps per interval."""
+    x0, u, z0, ps, t0, T = stage.fresh_inputs()
+    rhs = stage.rhs  # (x, u, z, ps, t, T) -> (ode, alg, quad)
+    h = T / N / steps
+
+    def f(x: Any, t: Any) -> tuple[Any, Any]:
+        ode, _, quad = rhs(x, u, z0, ps, t, T)
+        return ode, quad
+
+    x, q, t = x0, 0, t0
+    for _ in range(steps):
+        if scheme == "euler":
+            dx, dq = f(x, t)
+        else:
+            k1, q1 = f(x, t)
+            k2, q2 = f(x + h / 2 * k1, t + h / 2)
+            k3, q3 = f(x + h / 2 * k2, t + h / 2)
+            k4, q4 = f(x + h * k3, t + h)
+            dx, dq = (k1 + 2 * k2 + 2 * k3 + k4) / 6, (q1 + 2 * q2 + 2 * q3 + q4) / 6
+        x, q, t = x + h * dx, q + h * dq, t + h
+    return ca.Function("integrator", [x0, u, z0, ps, t0, T], [x, q, z0],
+                       ["x0", "u", "z0", "ps", "t0", "T"], ["xf", "qf", "zf"])
+
+
+def collocation_equations(stage: Stage, degree: int, scheme: str) -> Callable[..., Any]:
+    """The collocation conditions of one step of length h, from x0 over the points' X, Z.
+
+    Returns (residual, x_end, quadrature) for X (nx x d), Z (nz x d).
+    """
+    tau = ca.collocation_points(degree, scheme)
+    C, D, B = ca.collocation_coeff(tau)
+
+    def equations(x0: Any, X: Any, Z: Any, u: Any, ps: Any, t0: Any, T: Any, h: Any):
+        points = ca.horzcat(x0, X)
+        residuals, quad = [], 0
+        for j in range(degree):
+            ode, alg, q = stage.rhs(X[:, j], u, Z[:, j], ps, t0 + tau[j] * h, T)
+            residuals += [h * ode - ca.mtimes(points, C[:, j]), alg]
+            quad += B[j] * q * h
+        return ca.vertcat(*residuals), ca.mtimes(points, D), quad
+
+    return equations
+
+
+def collocation(stage: Stage, N: int, steps: int, degree: int, scheme: str) -> ca.Function:
+    """An implicit collocation integrator for DAEs: the conditions are solved by Newton."""
+    nx, nz = stage.nx, stage.nz
+    x0, u, z0, ps, t0, T = stage.fresh_inputs(ca.MX)  # a rootfinder only takes MX
+    h = T / N / steps
+    equations = collocation_equations(stage, degree, scheme)
+    xs, ps_s, u_s, t_s, T_s = (stage.symbolic.sym(n, s.shape[0]) for n, s in
+                               (("xs", x0), ("pss", ps), ("us", u), ("ts", t0), ("Ts", T)))
+    V = stage.symbolic.sym("V", (nx + nz) * degree)
+    X = ca.reshape(V[: nx * degree], nx, degree)
+    Z = ca.reshape(V[nx * degree:], nz, degree)
+    residual, x_end, quad = equations(xs, X, Z, u_s, ps_s, t_s, T_s, T_s / N / steps)
+    G = ca.Function("G", [V, ca.vertcat(xs, u_s, ps_s, t_s, T_s)], [residual, x_end, quad])
+    solve = ca.rootfinder("newton_step", "fast_newton", G,
+                          {"abstol": 1e-12, "max_iter": 20, "error_on_fail": False})
+    x, q, t = x0, 0, t0
+    guess = ca.vertcat(ca.repmat(x0, degree, 1), ca.repmat(z0, degree, 1))
+    z_last = z0
+    for _ in range(steps):
+        V_sol, x_next, dq = solve(guess, ca.vertcat(x, u, ps, t, T))
+        z_last = V_sol[nx * degree + nz * (degree - 1):] if nz else z0
+        x, q, t = x_next, q + dq, t + h
+        guess = ca.vertcat(ca.repmat(x, degree, 1), ca.repmat(z_last, degree, 1))
+    return ca.Function("integrator", [x0, u, z0, ps, t0, T], [x, q, z_last],
+                       ["x0", "u", "z0", "ps", "t0", "T"], ["xf", "qf", "zf"])

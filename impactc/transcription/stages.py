@@ -1,0 +1,109 @@
+"""What every transcription shares: the stage functions, the parameter layout, the time grid.
+
+A stage function evaluates IR 1 expressions at one grid point. Its inputs are always
+(x, u, z, ps, t, T): ps stacks every parameter's value at that grid point, so that one
+Function serves all stages and can be mapped over the grid (generated once in C).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from impactc.problem import Problem
+
+
+@dataclass(frozen=True)
+class Stage:
+    problem: Problem
+    symbolic: Any  # ca.SX or ca.MX: the type of the IR's symbols
+    ps: Any  # the stage parameter vector, stacked from the IR's parameter symbols
+    rhs: ca.Function  # (x, u, z, ps, t, T) -> (ode, alg, quad)
+
+    @property
+    def nx(self) -> int:
+        return self.problem.model.nx
+
+    @property
+    def nz(self) -> int:
+        return self.problem.model.nz
+
+    @property
+    def nu(self) -> int:
+        return self.problem.model.nu
+
+    def inputs(self) -> list[Any]:
+        m = self.problem.model
+        return [m.x, m.u, m.z, self.ps, self.problem.t, self.problem.T]
+
+    def fresh_inputs(self, symbolic: Any = None) -> list[Any]:
+        """New symbols shaped like the stage inputs (for building integrators)."""
+        sym = symbolic or self.symbolic
+        return [sym.sym(n, s.shape[0]) for n, s in zip(("x", "u", "z", "ps", "t", "T"),
+                                                       self.inputs(), strict=True)]
+
+    def function(self, name: str, outputs: list[Any]) -> ca.Function:
+        return ca.Function(name, self.inputs(), outputs,
+                           ["x", "u", "z", "ps", "t", "T"], [f"o{i}" for i in range(len(outputs))])
+
+
+def make_stage(problem: Problem) -> Stage:
+    model = problem.model
+    symbolic = model.symbolic
+    ps = ca.vertcat(*[ca.vec(p.symbol) for p in problem.parameters]) if problem.parameters \
+        else symbolic(0, 1)
+    integral = sum((t.expr for t in problem.objective if t.kind == "integral"), ca.DM(0))
+    inputs = [model.x, model.u, model.z, ps, problem.t, problem.T]
+    rhs = ca.Function("rhs", inputs, [model.ode, model.alg, integral],
+                      ["x", "u", "z", "ps", "t", "T"], ["ode", "alg", "quad"])
+    return Stage(problem, symbolic, ps, rhs)
+
+
+@dataclass(frozen=True)
+class ParameterLayout:
+    """Where each parameter sits in the NLP parameter vector p, per grid copy."""
+
+    index: dict[str, np.ndarray]  # name -> (copies, size)
+    default: np.ndarray
+    stage_index: np.ndarray  # (nps, N+1): p index of each stage parameter at each grid point
+
+
+def parameter_layout(problem: Problem, N: int) -> ParameterLayout:
+    index: dict[str, np.ndarray] = {}
+    default: list[np.ndarray] = []
+    offset = 0
+    columns = []
+    for p in problem.parameters:
+        copies = p.copies(N)
+        block = offset + np.arange(copies * p.size).reshape(copies, p.size)
+        index[p.name] = block
+        values = p.values if p.values.shape[0] == copies else np.tile(p.values[:1], (copies, 1))
+        default.append(values.reshape(-1))
+        offset += copies * p.size
+        # the copy that holds at grid point k: a per-interval value stays on at k = N
+        columns.append(np.array([block[min(k, copies - 1)] for k in range(N + 1)]).T)
+    stage_index = np.vstack(columns) if columns else np.zeros((0, N + 1), dtype=int)
+    flat = np.concatenate(default) if default else np.zeros(0)
+    return ParameterLayout(index, flat, stage_index)
+
+
+def stage_parameters(p: Any, layout: ParameterLayout) -> Any:
+    """The (nps, N+1) matrix of stage parameter vectors, as an expression of p."""
+    rows, cols = layout.stage_index.shape
+    if rows == 0:
+        return ca.MX(0, cols)
+    return ca.reshape(p[layout.stage_index.flatten(order="F").tolist()], rows, cols)
+
+
+def horizon_expr(problem: Problem, p: Any, layout: ParameterLayout, w: Any,
+                 T_index: int | None) -> Any:
+    h = problem.horizon
+    if h.kind == "fixed":
+        return ca.MX(h.value)
+    if h.kind == "parameter":
+        return p[int(layout.index[h.parameter][0, 0])]
+    assert T_index is not None
+    return w[T_index]
