@@ -37,8 +37,16 @@ class Nlp:
     T: Any  # the horizon length, as an expression of w and p
     p_index: dict[str, np.ndarray]  # parameter -> (copies, size) indices into p
     p_default: np.ndarray
+    # where x_k, u_k, z_k, T sit in w (-1: not a decision variable, as x_k in single shooting)
+    x_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=int))
+    u_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=int))
+    z_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=int))
+    T_index: int = -1
+    # collocation points' states per interval: (N, nx, d), or empty
+    xc_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0), dtype=int))
     # (first row, last row + 1, what it is) for every block of g, for messages
     g_blocks: tuple[tuple[int, int, str], ...] = ()
+    g_equality: tuple[bool, ...] = ()  # which rows of g are equalities (fatrop needs it)
     stage_sizes: dict[str, list[int]] = field(default_factory=dict)  # nx, nu, ng per stage
 
     @property
@@ -65,6 +73,26 @@ class Nlp:
             else:
                 p[index] = array.reshape(copies, size)
         return p
+
+    def pack(self, X: np.ndarray | None = None, U: np.ndarray | None = None,
+             Z: np.ndarray | None = None, T: float | None = None,
+             base: np.ndarray | None = None) -> np.ndarray:
+        """A w from trajectories (a warm start); collocation points take x_k of their interval."""
+        w = (self.w0 if base is None else base).copy()
+        for index, values in ((self.x_index, X), (self.u_index, U), (self.z_index, Z)):
+            if values is None:
+                continue
+            values = np.asarray(values, dtype=float).T  # (stages, n)
+            mask = index >= 0
+            w[index[mask]] = values[: index.shape[0]][mask]
+        if X is not None and self.xc_index.size:
+            X = np.asarray(X, dtype=float)
+            for k in range(self.xc_index.shape[0]):
+                for j in range(self.xc_index.shape[2]):
+                    w[self.xc_index[k, :, j]] = X[:, k]
+        if T is not None and self.T_index >= 0:
+            w[self.T_index] = T
+        return w
 
     def functions(self) -> dict[str, ca.Function]:
         """The named CasADi Functions of the NLP."""

@@ -56,9 +56,10 @@ QPSOLS: dict[str, QpsolInfo] = {
     # hpipm finds the stage structure itself in our stage-wise ordering of w and g
     "hpipm": QpsolInfo("hpipm", False, _QUIET_QP),
     # daqp is a dual active-set method: it needs a positive definite Hessian
-    "daqp": QpsolInfo("daqp", False, {**_QUIET_QP, "daqp": {"eps_prox": 1e-6}},
-                      {"convexify_strategy": "eigen-clip"},
-                      note="convergence is linear with the convexified Hessian"),
+    "daqp": QpsolInfo("daqp", False, _QUIET_QP,
+                      {"convexify_strategy": "eigen-clip", "convexify_margin": 1e-4},
+                      note="the Hessian is convexified (eigenvalues clipped at 1e-4), which "
+                      "slows convergence on nonconvex problems"),
     "piqp": QpsolInfo("piqp", False, _QUIET_QP),
     "proxqp": QpsolInfo("proxqp", False, {**_QUIET_QP, "proxqp": {"eps_abs": 1e-9}},
                         note="slow on some nonlinear problems"),
@@ -85,6 +86,8 @@ def solver_options(config: Any, nlp: Any) -> dict[str, Any]:
     """The options the solver is created with: our defaults, then the file's options."""
     info = SOLVERS[config.name]
     options = _merge(info.options, config.options)
+    if config.name == "fatrop":
+        options = _merge({"equality": list(nlp.g_equality)}, options)
     if config.name == "sqpmethod":
         qp = QPSOLS[config.qpsol or DEFAULT_QPSOL]
         options = _merge({"qpsol": qp.name, **qp.sqp_options,

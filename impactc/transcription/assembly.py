@@ -97,15 +97,16 @@ class Rows:
     """Constraint rows grouped by stage, and simple bounds on w."""
 
     N: int
-    stages: list[list[tuple[Any, Any, Any, str]]] = field(default_factory=list)
+    stages: list[list[tuple[Any, Any, Any, str, bool]]] = field(default_factory=list)
     bounds: list[tuple[np.ndarray, Any, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.stages = [[] for _ in range(self.N + 1)]
 
-    def add(self, k: int, expr: Any, lower: Any, upper: Any, what: str) -> None:
+    def add(self, k: int, expr: Any, lower: Any, upper: Any, what: str,
+            equality: bool) -> None:
         if expr.shape[0]:
-            self.stages[k].append((expr, lower, upper, what))
+            self.stages[k].append((expr, lower, upper, what, equality))
 
 
 def start(problem: Problem, method: Method, declare: Any) -> tuple[Layout, Any, Any,
@@ -156,7 +157,7 @@ def add_constraints(problem: Problem, stage: Stage, grid: Grid, layout: Layout,
             if direct is not None:
                 rows.bounds.append((direct, lower[:, j], upper[:, j]))
             else:
-                rows.add(k, expr[:, j], lower[:, j], upper[:, j], where(c))
+                rows.add(k, expr[:, j], lower[:, j], upper[:, j], where(c), c.equality)
 
 
 def _bound_targets(c: Constraint, stage: Stage, layout: Layout,
@@ -220,10 +221,11 @@ def initial_guess(problem: Problem, layout: Layout, method: Method) -> np.ndarra
 
 def finish(problem: Problem, method: Method, layout: Layout, w: Any, p: Any,
            playout: ParameterLayout, grid: Grid, rows: Rows, f: Any) -> Nlp:
-    g, lbg, ubg, blocks = [], [], [], []
+    g, lbg, ubg, blocks, equality = [], [], [], [], []
     offset = 0
     for stage_rows in rows.stages:
-        for expr, lower, upper, what in stage_rows:
+        for expr, lower, upper, what, is_equality in stage_rows:
+            equality += [is_equality] * int(expr.shape[0])
             g.append(expr)
             lbg.append(lower)
             ubg.append(upper)
@@ -240,9 +242,25 @@ def finish(problem: Problem, method: Method, layout: Layout, w: Any, p: Any,
         lbw[i] = problem.horizon.min
         ubw[i] = problem.horizon.max
     stage_sizes = {"ng": [sum(int(r[0].shape[0]) for r in s) for s in rows.stages]}
+    indices = _grid_indices(problem, layout, method.N)
     empty = ca.MX(0, 1)
     return Nlp(problem=problem, method=method, w=w, p=p, f=f, g=ca.vertcat(empty, *g),
                lbg=ca.vertcat(empty, *lbg), ubg=ca.vertcat(empty, *ubg), lbw=lbw, ubw=ubw,
                w0=initial_guess(problem, layout, method), X=grid.X, U=grid.U, Z=grid.Z,
                T=grid.T, p_index=playout.index, p_default=playout.default,
-               g_blocks=tuple(blocks), stage_sizes=stage_sizes)
+               g_blocks=tuple(blocks), g_equality=tuple(equality), stage_sizes=stage_sizes,
+               **indices)
+
+
+def _grid_indices(problem: Problem, layout: Layout, N: int) -> dict[str, Any]:
+    m = problem.model
+
+    def table(kind: str, n: int, stages: int) -> np.ndarray:
+        return np.array([layout.index(kind, k) if layout.has(kind, k) else np.full(n, -1)
+                         for k in range(stages)], dtype=int).reshape(stages, n)
+
+    xc = np.array([layout.index("xc", k) for k in range(N)], dtype=int) \
+        if layout.has("xc", 0) else np.zeros((0, 0, 0), dtype=int)
+    return {"x_index": table("x", m.nx, N + 1), "u_index": table("u", m.nu, N),
+            "z_index": table("z", m.nz, N + 1), "xc_index": xc,
+            "T_index": int(layout.index("T", 0)[0]) if layout.has("T", 0) else -1}

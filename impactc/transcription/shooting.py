@@ -61,8 +61,8 @@ def transcribe_shooting(problem: Problem, method: Method, single: bool) -> Nlp:
     rows = assembly.Rows(N)
     for k in range(N):
         if not single:
-            rows.add(k, Xnext[:, k] - X[:, k + 1], ca.DM.zeros(model.nx),
-                     ca.DM.zeros(model.nx), f"dynamics of interval {k}")
+            rows.add(k, X[:, k + 1] - Xnext[:, k], ca.DM.zeros(model.nx),
+                     ca.DM.zeros(model.nx), f"dynamics of interval {k}", True)
     _algebraic_rows(stage, grid, rows)
     assembly.add_constraints(problem, stage, grid, layout, rows)
     f = assembly.objective(problem, stage, grid, Q)
@@ -86,7 +86,7 @@ def _algebraic_rows(stage: Stage, grid: assembly.Grid, rows: assembly.Rows) -> N
                            list(range(grid.N + 1)))
     for k in range(grid.N + 1):
         rows.add(k, alg[:, k], ca.DM.zeros(stage.nz), ca.DM.zeros(stage.nz),
-                 f"algebraic equations at grid point {k}")
+                 f"algebraic equations at grid point {k}", True)
 
 
 def multiple_shooting(problem: Problem, method: Method) -> Nlp:

@@ -1,0 +1,219 @@
+"""Stage: transcription and solve. Every example's optimum equals an independent reference.
+
+The references (tests/reference_ocp.py) restate each example's model and objective by hand in
+Python and transcribe them with CasADi's Opti, solved by ipopt to 1e-12.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+import reference_ocp as ref
+
+from impactc.overrides import Overrides
+from impactc.pipeline import compile_nlp
+from impactc.problem import SolverConfig
+from impactc.solve import Solver
+
+from conftest import ROOT
+
+REL = 1e-6
+
+
+def motor(N: int = 50) -> ref.Ocp:
+    Q = np.diag([100.0, 1.0])
+    xs = np.array([-3.0, 0.0])
+    return ref.Ocp(
+        nx=2, nu=1, N=N, T=0.1666,
+        ode=lambda x, u, z, t: ca.vertcat(x[1], -12.5 * x[1] + 230 * u),
+        integral=lambda x, u, z, t: (x - xs).T @ Q @ (x - xs) + 0.01 * u ** 2,
+        terminal=lambda x, T: (x - xs).T @ Q @ (x - xs),
+        x0=[0, 0], u_bounds=(-10, 10))
+
+
+def pendulum_ode(x, F, mcart, m, L, g):
+    th, dp, dth = x[1], x[2], x[3]
+    den = mcart + m * ca.sin(th) ** 2
+    ddpos = (F - m * L * ca.sin(th) * dth ** 2 + m * g * ca.sin(th) * ca.cos(th)) / den
+    ddth = (F * ca.cos(th) - m * L * ca.sin(th) * ca.cos(th) * dth ** 2
+            + (mcart + m) * g * ca.sin(th)) / (L * den)
+    return ca.vertcat(dp, dth, ddpos, ddth)
+
+
+def pendulum(N: int = 40) -> ref.Ocp:
+    return ref.Ocp(
+        nx=4, nu=1, N=N, T=2.0,
+        ode=lambda x, u, z, t: pendulum_ode(x, u, 0.5, 1.0, 2.0, 9.81),
+        integral=lambda x, u, z, t: u ** 2 + x[3] ** 2,
+        x0=[0.5, 0, 0, 0], xf={0: 0, 1: 0, 2: 0, 3: 0}, u_bounds=(-2, 2))
+
+
+def cart_pendulum(N: int = 40) -> ref.Ocp:
+    # the same physics as pendulum (mcart + m - m cos^2 = mcart + m sin^2), in its own file
+    Q = np.array([10, 10, 0.1, 0.1])
+    return ref.Ocp(
+        nx=4, nu=1, N=N, T=2.0,
+        ode=lambda x, u, z, t: pendulum_ode(x, u, 0.5, 1.0, 2.0, 9.81),
+        integral=lambda x, u, z, t: ca.sumsqr(np.sqrt(Q) * x) + 0.01 * u ** 2,
+        terminal=lambda x, T: 10 * ca.sumsqr(x),
+        x0=[0, 0.3, 0, 0], u_bounds=(-20, 20), path=[(lambda x, u: x[0], -1, 1, False, True)],
+        x_guess=lambda k: [0, 0.3 - 0.3 * k / N, 0, 0])
+
+
+def min_time(N: int = 20) -> ref.Ocp:
+    return ref.Ocp(
+        nx=2, nu=1, N=N, T=None, ode=lambda x, u, z, t: ca.vertcat(x[1], u),
+        terminal=lambda x, T: T, x0=[0, 0], xf={0: 1, 1: 0}, u_bounds=(-1, 1),
+        T_bounds=(0.1, 10, 1.5), x_guess=lambda k: [k / N, 0.5])
+
+
+THETA_REF = [0, 0, 0, 0, 0, -0.5, -1, -1.5, -2, -2.5] + [-3] * 11
+
+
+def tracking(N: int = 20) -> ref.Ocp:
+    return ref.Ocp(
+        nx=2, nu=1, N=N, T=0.2, ode=lambda x, u, z, t: ca.vertcat(x[1], -12.5 * x[1] + 230 * u),
+        stage_sum=lambda x, u, z, k: 100 * (x[0] - THETA_REF[k]) ** 2 + 0.01 * u ** 2,
+        terminal=lambda x, T: 100 * (x[0] - THETA_REF[N]) ** 2,
+        x0=[0, 0], u_bounds=(-10, 10), path=[(lambda x, u: x[1], -50, 50, False, True)])
+
+
+def dae_ode(x, u, z, t):
+    xc, px, py, vc, vx, vy = (x[i] for i in range(6))
+    rx = px - xc
+    return ca.vertcat(vc, vx, vy, (u + z * rx) / 1.0, -z * rx / 0.5, -z * py / 0.5 - 9.81)
+
+
+def dae_alg(x, u, z, t):
+    xc, px, py, vc, vx, vy = (x[i] for i in range(6))
+    rx = px - xc
+    ax, ay, ac = -z * rx / 0.5, -z * py / 0.5 - 9.81, (u + z * rx) / 1.0
+    return rx * (ax - ac) + py * ay + (vx - vc) ** 2 + vy ** 2
+
+
+def cart_pendulum_dae(N: int = 20) -> ref.Ocp:
+    goal = np.array([0.5, 0.5, -1, 0, 0, 0])
+    return ref.Ocp(
+        nx=6, nu=1, nz=1, N=N, T=2.0, ode=dae_ode, alg=dae_alg,
+        integral=lambda x, u, z, t: u ** 2 + 10 * ca.sumsqr(x - goal),
+        terminal=lambda x, T: 100 * ca.sumsqr(x - goal), x0=[0, 0, -1, 0, 0, 0],
+        u_bounds=(-5, 5), z_guess=4.905,
+        x_guess=lambda k: [0.5 * k / N, 0.5 * k / N, -1, 0, 0, 0])
+
+
+REFERENCES = {"motor": motor, "pendulum": pendulum, "cart_pendulum": cart_pendulum,
+              "min_time": min_time, "tracking": tracking, "cart_pendulum_dae": cart_pendulum_dae}
+
+
+def test_every_example_has_a_reference() -> None:
+    assert {p.stem for p in (ROOT / "problems").glob("*.yaml")} == set(REFERENCES)
+
+
+def solve_impactc(name: str, **overrides):
+    solver = overrides.pop("solver", None)
+    nlp = compile_nlp(ROOT / "problems" / f"{name}.yaml", Overrides(**overrides))
+    config = SolverConfig(*solver) if solver else None
+    result = Solver(nlp, config).solve()
+    assert result.success, result.status
+    return nlp, result
+
+
+def assert_same_objective(got: float, expected: float, rel: float = REL) -> None:
+    assert got == pytest.approx(expected, rel=rel, abs=rel), (got, expected)
+
+
+@pytest.mark.parametrize("name", sorted(REFERENCES))
+def test_file_as_written_matches_reference(name: str) -> None:
+    nlp, result = solve_impactc(name)
+    method = "collocation" if nlp.method.integrator == "collocation" else nlp.method.integrator
+    expected, X, _ = ref.solve(REFERENCES[name](), method=method, steps=nlp.method.steps,
+                               degree=nlp.method.degree, scheme=nlp.method.scheme)
+    assert_same_objective(result.objective, expected)
+
+
+SHOOTING = ["multiple_shooting", "single_shooting"]
+ODE_PROBLEMS = ["motor", "pendulum", "cart_pendulum", "min_time", "tracking"]
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "euler"])
+@pytest.mark.parametrize("method", SHOOTING)
+@pytest.mark.parametrize("name", ODE_PROBLEMS)
+def test_shooting_matches_reference(name: str, method: str, integrator: str) -> None:
+    if name == "cart_pendulum" and method == "single_shooting":
+        # from the default start, single shooting of this unstable system finds another
+        # local optimum: start it from the multiple-shooting controls instead
+        _, ms = solve_impactc(name, integrator=integrator, solver=("ipopt",))
+        nlp = compile_nlp(ROOT / "problems" / f"{name}.yaml",
+                          Overrides(method=method, integrator=integrator))
+        result = Solver(nlp, SolverConfig("ipopt")).solve(w0=nlp.pack(U=ms.U))
+    else:
+        nlp, result = solve_impactc(name, method=method, integrator=integrator,
+                                    solver=("ipopt",))
+    expected, _, _ = ref.solve(REFERENCES[name](), method=integrator, steps=nlp.method.steps)
+    assert_same_objective(result.objective, expected)
+
+
+@pytest.mark.parametrize("scheme, degree", [("radau", 3), ("legendre", 3), ("radau", 2),
+                                            ("legendre", 4)])
+@pytest.mark.parametrize("name", ["motor", "pendulum", "min_time", "cart_pendulum_dae"])
+def test_direct_collocation_matches_reference(name: str, scheme: str, degree: int) -> None:
+    N = 12
+    nlp = compile_nlp(ROOT / "problems" / f"{name}.yaml",
+                      Overrides(method="direct_collocation", N=N))
+    nlp = _with_collocation(nlp, scheme, degree)
+    result = Solver(nlp, SolverConfig("ipopt")).solve()
+    assert result.success, result.status
+    expected, _, _ = ref.solve(REFERENCES[name](N), method="collocation", degree=degree,
+                               scheme=scheme)
+    assert_same_objective(result.objective, expected)
+
+
+def _with_collocation(nlp, scheme: str, degree: int):
+    from dataclasses import replace
+
+    from impactc.transcription import transcribe
+    return transcribe(nlp.problem, replace(nlp.method, scheme=scheme, degree=degree))
+
+
+@pytest.mark.parametrize("name", ODE_PROBLEMS)
+def test_multiple_and_single_shooting_have_the_same_optimum(name: str) -> None:
+    _, ms = solve_impactc(name, method="multiple_shooting", solver=("ipopt",))
+    ss_nlp = compile_nlp(ROOT / "problems" / f"{name}.yaml",
+                         Overrides(method="single_shooting"))
+    # single shooting of the unstable pendulum needs a start near the optimum (from the
+    # controls only: its states are not decision variables)
+    start = ss_nlp.pack(U=ms.U, T=ms.T) if name == "cart_pendulum" else None
+    ss = Solver(ss_nlp, SolverConfig("ipopt")).solve(w0=start)
+    assert ss.success
+    assert_same_objective(ss.objective, ms.objective)
+    np.testing.assert_allclose(ss.X, ms.X, atol=1e-5)
+
+
+def test_rk4_steps_match_reference() -> None:
+    _, result = solve_impactc("motor", N=10, solver=("ipopt",))
+    nlp = compile_nlp(ROOT / "problems" / "motor.yaml", Overrides(N=10))
+    from dataclasses import replace
+
+    from impactc.transcription import transcribe
+    nlp3 = transcribe(nlp.problem, replace(nlp.method, steps=3))
+    got = Solver(nlp3, SolverConfig("ipopt")).solve().objective
+    expected, _, _ = ref.solve(motor(10), method="rk4", steps=3)
+    assert_same_objective(got, expected)
+    assert abs(got - result.objective) > 1e-6  # steps change the discretization
+
+
+def test_min_time_double_integrator_gives_T_2() -> None:
+    _, result = solve_impactc("min_time")
+    assert result.T == pytest.approx(2.0, rel=1e-6)
+    assert result.X[0, -1] == pytest.approx(1.0, abs=1e-8)
+    assert result.U[0, 0] == pytest.approx(1.0, abs=1e-6)
+    assert result.U[0, -1] == pytest.approx(-1.0, abs=1e-6)
+
+
+def test_dae_cart_pendulum_solves_with_consistent_algebraic_states() -> None:
+    nlp, result = solve_impactc("cart_pendulum_dae")
+    for k in range(nlp.N + 1):
+        x, u, z = result.X[:, k], result.U[:, min(k, nlp.N - 1)], result.Z[0, k]
+        assert abs(float(dae_alg(x, u[0], z, 0))) < 1e-7
+    assert result.X[0, -1] == pytest.approx(0.5, abs=0.05)
