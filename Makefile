@@ -29,3 +29,6 @@ lint: install
 
 clean:
 	rm -rf $(VENV) build out .pytest_cache
+
+bench: install
+	$(PY) benchmarks/bench_solve.py
