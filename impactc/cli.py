@@ -129,3 +129,36 @@ def solve(file: str, as_json: bool, sets: tuple[str, ...], solver: str | None,
         click.echo(f"impactc: solver failed: {result.status}", err=True)
         return EXIT_SOLVER
     return 0
+
+
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=click.Path(file_okay=False),
+              help="The folder to write (default: build/<name>).")
+@click.option("--no-compile", is_flag=True, help="Write the sources only.")
+@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
+              help="Override a parameter's default value; VALUE is JSON.")
+@_guarded
+def build(file: str, output: str | None, no_compile: bool, sets: tuple[str, ...]) -> int:
+    """Export the problem as a self-contained C library folder, compiled and smoke-run."""
+    from pathlib import Path
+
+    from impactc.build import build as build_folder
+    from impactc.overrides import OverrideError, Overrides
+    from impactc.pipeline import compile_nlp
+    from impactc.toolchain import BuildError
+    try:
+        nlp = compile_nlp(file, Overrides(Overrides.parse_sets(sets)))
+    except OverrideError as err:
+        raise click.UsageError(str(err)) from None
+    target = Path(output) if output else Path("build") / nlp.problem.name
+    try:
+        report = build_folder(nlp, target, Path(file).name, compile_and_run=not no_compile)
+    except BuildError as err:
+        click.echo(f"impactc: build failed: {err}", err=True)
+        return EXIT_INTERNAL
+    click.echo(report.summary())
+    for language, text in report.hello_world.items():
+        click.echo(f"hello world ({language}):")
+        click.echo("  " + "\n  ".join(text.strip().splitlines()[-3:]))
+    return 0

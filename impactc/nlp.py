@@ -47,6 +47,9 @@ class Nlp:
     # (first row, last row + 1, what it is) for every block of g, for messages
     g_blocks: tuple[tuple[int, int, str], ...] = ()
     g_equality: tuple[bool, ...] = ()  # which rows of g are equalities (fatrop needs it)
+    # the model over one interval, (x0, u, z0, ps, t0, T) -> (xf, qf, zf): a plant for closed loops
+    simulator: Any = None
+    stage_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=int))
     stage_sizes: dict[str, list[int]] = field(default_factory=dict)  # nx, nu, ng per stage
 
     @property

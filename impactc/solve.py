@@ -69,8 +69,10 @@ class Solver:
 
     def _make_backend(self, backend: str, expand: bool) -> Any:
         nlp, config = self.nlp, self.config
-        problem = {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
         options = solver_options(config, nlp)
+        if config.name == "sqpmethod":
+            return SqpSteps(nlp, options, expand)
+        problem = {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
         if backend == "nlpsol":
             return ca.nlpsol("solver", config.name, problem, {"expand": expand, **options})
         if backend == "conic":
@@ -85,7 +87,10 @@ class Solver:
         w0 = self.nlp.w0 if w0 is None else w0
         lbw, ubw, lbg, ubg = self.bounds(p)
         start = time.perf_counter()
-        if isinstance(self._backend, ca.Function):
+        if isinstance(self._backend, SqpSteps):
+            w, f, success, status, iterations = self._backend.solve(w0, p, lbw, ubw, lbg, ubg)
+            t_wall = time.perf_counter() - start
+        elif isinstance(self._backend, ca.Function):
             out = self._backend(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
             t_wall = time.perf_counter() - start
             stats = self._backend.stats()
@@ -105,6 +110,47 @@ class Solver:
     def describe(self) -> str:
         c = self.config
         return f"{c.name}+{c.qpsol}" if c.qpsol and c.name == "sqpmethod" else c.name
+
+
+class SqpSteps:
+    """sqpmethod, one iteration per call, looped here: the exported C solver runs the very
+    same loop around the very same generated step, so both give the same iterates.
+
+    A call that takes no step (the point already satisfies the convergence test) ends the
+    loop with success; reaching max_iter steps ends it with failure.
+    """
+
+    def __init__(self, nlp: Nlp, options: dict[str, Any], expand: bool):
+        self.max_iter = int(options.get("max_iter", 50))
+        self.step = step_function(nlp, options, expand)
+        self.lam_w = np.zeros(nlp.nw)
+        self.lam_g = np.zeros(nlp.ng)
+
+    def solve(self, w0: np.ndarray, p: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
+              lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, float, bool, str, int]:
+        w, lam_w, lam_g = np.array(w0, dtype=float), self.lam_w, self.lam_g
+        f = float("nan")
+        for iteration in range(self.max_iter + 1):
+            out = self.step(x0=w, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, lam_x0=lam_w,
+                            lam_g0=lam_g)
+            w_new = np.array(out["x"]).ravel()
+            lam_w_new, lam_g_new = np.array(out["lam_x"]).ravel(), np.array(out["lam_g"]).ravel()
+            f = float(out["f"])
+            if not np.all(np.isfinite(w_new)):
+                return w, f, False, "not_finite", iteration
+            if (np.array_equal(w_new, w) and np.array_equal(lam_w_new, lam_w)
+                    and np.array_equal(lam_g_new, lam_g)):
+                return w, f, True, "Solve_Succeeded", iteration
+            w, lam_w, lam_g = w_new, lam_w_new, lam_g_new
+        return w, f, False, "Maximum_Iterations_Exceeded", self.max_iter
+
+
+def step_function(nlp: Nlp, options: dict[str, Any], expand: bool,
+                  name: str = "sqp_step") -> ca.Function:
+    """One sqpmethod iteration (it stops at once when the start point has converged)."""
+    problem = {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
+    step_options = {**options, "max_iter": 1, "calc_lam_p": False, "expand": expand}
+    return ca.nlpsol(name, "sqpmethod", problem, step_options)
 
 
 def known_qpsols() -> list[str]:

@@ -64,7 +64,7 @@ QPSOLS: dict[str, QpsolInfo] = {
     "proxqp": QpsolInfo("proxqp", False, {**_QUIET_QP, "proxqp": {"eps_abs": 1e-9}},
                         note="slow on some nonlinear problems"),
     # ipqp's default LDL factorization breaks down on the KKT systems of nonconvex steps
-    "ipqp": QpsolInfo("ipqp", True, {**_QUIET_QP, "print_iter": False, "print_header": False,
+    "ipqp": QpsolInfo("ipqp", False, {**_QUIET_QP, "print_iter": False, "print_header": False,
                                      "print_info": False, "linear_solver": "qr"}),
 }
 

@@ -199,28 +199,47 @@ def objective(problem: Problem, stage: Stage, grid: Grid, quadrature: Any) -> An
     return f
 
 
-def initial_guess(problem: Problem, layout: Layout, method: Method) -> np.ndarray:
-    w0 = np.zeros(layout.size)
+def guess_trajectories(problem: Problem, N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The problem file's guess on the grid: X (nx, N+1), U (nu, N), Z (nz, N+1)."""
     model = problem.model
     guesses = {g.name: g for g in problem.initial_guess}
-    N = method.N
-    for kind, variables in (("x", model.states), ("u", model.controls), ("z", model.algebraic)):
+
+    def trajectory(variables: tuple, stages: int, offset: float = 0.0) -> np.ndarray:
+        out = np.zeros((len(variables), stages))
         for i, v in enumerate(variables):
             g = guesses.get(v.name)
-            if g is None:
-                continue
-            for (name, k), idx in layout.blocks.items():
-                if name == kind:
-                    w0[idx[i]] = g.start + (g.end - g.start) * k / N
-                elif name == kind + "c":  # collocation points of interval k
-                    w0[idx[i, :]] = g.start + (g.end - g.start) * (k + 0.5) / N
+            if g is not None:
+                out[i] = g.start + (g.end - g.start) * (np.arange(stages) + offset) / N
+        return out
+
+    return (trajectory(model.states, N + 1), trajectory(model.controls, N),
+            trajectory(model.algebraic, N + 1))
+
+
+def initial_guess(problem: Problem, layout: Layout, method: Method) -> np.ndarray:
+    w0 = np.zeros(layout.size)
+    N = method.N
+    X0, U0, Z0 = guess_trajectories(problem, N)
+    X_mid = (X0[:, :-1] + X0[:, 1:]) / 2  # collocation points start at mid-interval
+    for (name, k), idx in layout.blocks.items():
+        if name == "x":
+            w0[idx] = X0[:, k]
+        elif name == "u":
+            w0[idx] = U0[:, k]
+        elif name == "z":
+            w0[idx] = Z0[:, k]
+        elif name == "xc":
+            w0[idx] = X_mid[:, k:k + 1]
+        elif name == "zc":
+            w0[idx] = Z0[:, k:k + 1]
     if problem.horizon.kind == "free":
         w0[layout.index("T", 0)] = problem.horizon.guess
     return w0
 
 
 def finish(problem: Problem, method: Method, layout: Layout, w: Any, p: Any,
-           playout: ParameterLayout, grid: Grid, rows: Rows, f: Any) -> Nlp:
+           playout: ParameterLayout, grid: Grid, rows: Rows, f: Any,
+           simulator: ca.Function) -> Nlp:
     g, lbg, ubg, blocks, equality = [], [], [], [], []
     offset = 0
     for stage_rows in rows.stages:
@@ -249,7 +268,7 @@ def finish(problem: Problem, method: Method, layout: Layout, w: Any, p: Any,
                w0=initial_guess(problem, layout, method), X=grid.X, U=grid.U, Z=grid.Z,
                T=grid.T, p_index=playout.index, p_default=playout.default,
                g_blocks=tuple(blocks), g_equality=tuple(equality), stage_sizes=stage_sizes,
-               **indices)
+               simulator=simulator, stage_index=playout.stage_index, **indices)
 
 
 def _grid_indices(problem: Problem, layout: Layout, N: int) -> dict[str, Any]:

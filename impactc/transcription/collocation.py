@@ -7,7 +7,7 @@ import casadi as ca
 
 from impactc.nlp import Nlp
 from impactc.problem import Method, Problem
-from impactc.transcription import assembly
+from impactc.transcription import assembly, integrators
 from impactc.transcription.integrators import collocation_equations
 from impactc.transcription.stages import Stage, make_stage
 
@@ -59,4 +59,6 @@ def direct_collocation(problem: Problem, method: Method) -> Nlp:
                      f"algebraic equations at grid point {k}", True)
     assembly.add_constraints(problem, stage, grid, layout, rows)
     f = assembly.objective(problem, stage, grid, Q)
-    return assembly.finish(problem, method, layout, w, p, playout, grid, rows, f)
+    # the plant for closed loops: the same collocation polynomial, as an integrator
+    simulator = integrators.collocation(stage, N, 1, d, method.scheme)
+    return assembly.finish(problem, method, layout, w, p, playout, grid, rows, f, simulator)

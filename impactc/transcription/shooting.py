@@ -66,7 +66,7 @@ def transcribe_shooting(problem: Problem, method: Method, single: bool) -> Nlp:
     _algebraic_rows(stage, grid, rows)
     assembly.add_constraints(problem, stage, grid, layout, rows)
     f = assembly.objective(problem, stage, grid, Q)
-    return assembly.finish(problem, method, layout, w, p, playout, grid, rows, f)
+    return assembly.finish(problem, method, layout, w, p, playout, grid, rows, f, integrator)
 
 
 def _forward(integrator: ca.Function, N: int) -> ca.Function:
