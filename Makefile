@@ -22,7 +22,8 @@ test-fast: install
 
 demo: install
 	$(IMPACTC) check problems/motor.yaml
-	$(IMPACTC) solve problems/motor.yaml
+	$(IMPACTC) build problems/motor.yaml -o build/motor
+	./build/motor/hello_world_motor
 
 lint: install
 	$(VENV)/bin/ruff check impactc tests

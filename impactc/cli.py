@@ -89,31 +89,45 @@ def check(files: tuple[str, ...], as_json: bool, dump: bool) -> int:
     return 0 if all(r.ok for r in results) else EXIT_INPUT
 
 
+def _problem_options(command: Callable[..., Any]) -> Callable[..., Any]:
+    """--set and the method/solver overrides, shared by solve, build and simulate."""
+    options = [
+        click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
+                     help="Override a parameter; VALUE is JSON (--set x_s=[-3,0])."),
+        click.option("--solver", help="Override the solver (sqpmethod, ipopt, clarabel, ...)."),
+        click.option("--qpsol", help="Override the QP solver of sqpmethod."),
+        click.option("--method", type=click.Choice(["multiple_shooting", "single_shooting",
+                                                    "direct_collocation"])),
+        click.option("--N", "N", type=click.IntRange(min=1),
+                     help="Override the number of intervals."),
+        click.option("--integrator", type=click.Choice(["rk4", "euler", "collocation"])),
+    ]
+    for option in reversed(options):
+        command = option(command)
+    return command
+
+
+def _compile(file: str, sets: tuple[str, ...], solver: str | None, qpsol: str | None,
+             method: str | None, N: int | None, integrator: str | None) -> Any:
+    from impactc.overrides import OverrideError, Overrides
+    from impactc.pipeline import compile_nlp
+    try:
+        overrides = Overrides(Overrides.parse_sets(sets), solver, qpsol, method, N, integrator)
+        return compile_nlp(file, overrides)
+    except OverrideError as err:
+        raise click.UsageError(str(err)) from None
+
+
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
-              help="Override a parameter; VALUE is JSON (--set x_s=[-3,0]).")
-@click.option("--solver", help="Override the solver (sqpmethod, ipopt, clarabel, ...).")
-@click.option("--qpsol", help="Override the QP solver of sqpmethod.")
-@click.option("--method", type=click.Choice(["multiple_shooting", "single_shooting",
-                                             "direct_collocation"]))
-@click.option("--N", "N", type=click.IntRange(min=1), help="Override the number of intervals.")
-@click.option("--integrator", type=click.Choice(["rk4", "euler", "collocation"]))
+@_problem_options
 @click.option("--plot", type=click.Path(dir_okay=False), help="Plot the solution to a PNG.")
 @_guarded
-def solve(file: str, as_json: bool, sets: tuple[str, ...], solver: str | None,
-          qpsol: str | None, method: str | None, N: int | None, integrator: str | None,
-          plot: str | None) -> int:
+def solve(file: str, as_json: bool, plot: str | None, **problem: Any) -> int:
     """Solve the problem once in Python and report the solution."""
-    from impactc.overrides import OverrideError, Overrides
-    from impactc.pipeline import compile_nlp
     from impactc.solve import Solver
-    try:
-        overrides = Overrides(Overrides.parse_sets(sets), solver, qpsol, method, N, integrator)
-        nlp = compile_nlp(file, overrides)
-    except OverrideError as err:
-        raise click.UsageError(str(err)) from None
+    nlp = _compile(file, **problem)
     result = Solver(nlp).solve()
     if as_json:
         click.echo(json.dumps(result.to_json(nlp)))
@@ -136,21 +150,15 @@ def solve(file: str, as_json: bool, sets: tuple[str, ...], solver: str | None,
 @click.option("-o", "--output", type=click.Path(file_okay=False),
               help="The folder to write (default: build/<name>).")
 @click.option("--no-compile", is_flag=True, help="Write the sources only.")
-@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
-              help="Override a parameter's default value; VALUE is JSON.")
+@_problem_options
 @_guarded
-def build(file: str, output: str | None, no_compile: bool, sets: tuple[str, ...]) -> int:
+def build(file: str, output: str | None, no_compile: bool, **problem: Any) -> int:
     """Export the problem as a self-contained C library folder, compiled and smoke-run."""
     from pathlib import Path
 
     from impactc.build import build as build_folder
-    from impactc.overrides import OverrideError, Overrides
-    from impactc.pipeline import compile_nlp
     from impactc.toolchain import BuildError
-    try:
-        nlp = compile_nlp(file, Overrides(Overrides.parse_sets(sets)))
-    except OverrideError as err:
-        raise click.UsageError(str(err)) from None
+    nlp = _compile(file, **problem)
     target = Path(output) if output else Path("build") / nlp.problem.name
     try:
         report = build_folder(nlp, target, Path(file).name, compile_and_run=not no_compile)

@@ -29,6 +29,8 @@ class SolveResult:
     U: np.ndarray  # nu x N
     Z: np.ndarray  # nz x (N+1)
     solver: str
+    lam_w: np.ndarray | None = None  # multipliers, for a hot start (sqpmethod)
+    lam_g: np.ndarray | None = None
 
     def trajectories(self, nlp: Nlp) -> dict[str, dict[str, list[float]]]:
         m = nlp.problem.model
@@ -71,7 +73,8 @@ class Solver:
         nlp, config = self.nlp, self.config
         options = solver_options(config, nlp)
         if config.name == "sqpmethod":
-            return SqpSteps(nlp, options, expand)
+            # not expanded: the very graph the C export generates, so both agree to the bit
+            return SqpSteps(nlp, options, expand=False)
         problem = {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
         if backend == "nlpsol":
             return ca.nlpsol("solver", config.name, problem, {"expand": expand, **options})
@@ -82,13 +85,17 @@ class Solver:
     def bounds(self, p: np.ndarray) -> list[np.ndarray]:
         return [np.array(b).ravel() for b in self._bounds(p)]
 
-    def solve(self, p: np.ndarray | None = None, w0: np.ndarray | None = None) -> SolveResult:
+    def solve(self, p: np.ndarray | None = None, w0: np.ndarray | None = None,
+              lam: tuple[np.ndarray, np.ndarray] | None = None) -> SolveResult:
+        """Solve from w0 (default: the problem's guess); ``lam`` hot-starts sqpmethod."""
         p = self.nlp.p_default if p is None else p
         w0 = self.nlp.w0 if w0 is None else w0
         lbw, ubw, lbg, ubg = self.bounds(p)
         start = time.perf_counter()
+        lam_w = lam_g = None
         if isinstance(self._backend, SqpSteps):
-            w, f, success, status, iterations = self._backend.solve(w0, p, lbw, ubw, lbg, ubg)
+            w, f, success, status, iterations, lam_w, lam_g = self._backend.solve(
+                w0, p, lbw, ubw, lbg, ubg, lam)
             t_wall = time.perf_counter() - start
         elif isinstance(self._backend, ca.Function):
             out = self._backend(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
@@ -105,7 +112,7 @@ class Solver:
         m, N = self.nlp.problem.model, self.nlp.N
         return SolveResult(success, status, f, iterations, t_wall, float(T.ravel()[0]), w,
                            X.reshape(m.nx, N + 1), U.reshape(m.nu, N),
-                           Z.reshape(m.nz, N + 1), self.describe())
+                           Z.reshape(m.nz, N + 1), self.describe(), lam_w, lam_g)
 
     def describe(self) -> str:
         c = self.config
@@ -123,12 +130,14 @@ class SqpSteps:
     def __init__(self, nlp: Nlp, options: dict[str, Any], expand: bool):
         self.max_iter = int(options.get("max_iter", 50))
         self.step = step_function(nlp, options, expand)
-        self.lam_w = np.zeros(nlp.nw)
-        self.lam_g = np.zeros(nlp.ng)
+        self.nw, self.ng = nlp.nw, nlp.ng
 
     def solve(self, w0: np.ndarray, p: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
-              lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, float, bool, str, int]:
-        w, lam_w, lam_g = np.array(w0, dtype=float), self.lam_w, self.lam_g
+              lbg: np.ndarray, ubg: np.ndarray,
+              lam: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[Any, ...]:
+        w = np.array(w0, dtype=float)
+        lam_w, lam_g = (np.zeros(self.nw), np.zeros(self.ng)) if lam is None else \
+            (np.array(lam[0], dtype=float), np.array(lam[1], dtype=float))
         f = float("nan")
         for iteration in range(self.max_iter + 1):
             out = self.step(x0=w, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, lam_x0=lam_w,
@@ -137,12 +146,12 @@ class SqpSteps:
             lam_w_new, lam_g_new = np.array(out["lam_x"]).ravel(), np.array(out["lam_g"]).ravel()
             f = float(out["f"])
             if not np.all(np.isfinite(w_new)):
-                return w, f, False, "not_finite", iteration
+                return w, f, False, "not_finite", iteration, lam_w, lam_g
             if (np.array_equal(w_new, w) and np.array_equal(lam_w_new, lam_w)
                     and np.array_equal(lam_g_new, lam_g)):
-                return w, f, True, "Solve_Succeeded", iteration
+                return w, f, True, "Solve_Succeeded", iteration, lam_w, lam_g
             w, lam_w, lam_g = w_new, lam_w_new, lam_g_new
-        return w, f, False, "Maximum_Iterations_Exceeded", self.max_iter
+        return w, f, False, "Maximum_Iterations_Exceeded", self.max_iter, lam_w, lam_g
 
 
 def step_function(nlp: Nlp, options: dict[str, Any], expand: bool,

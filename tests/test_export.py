@@ -1,0 +1,275 @@
+"""Stage: C export. Every generable example is built, compiled with strict flags, run, and its
+numbers agree with the Python solve; memory, dependencies and the C API are checked for real."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impactc.build import build
+from impactc.closed_loop import closed_loop
+from impactc.overrides import Overrides
+from impactc.pipeline import compile_nlp
+from impactc.solve import Solver
+
+from conftest import ROOT, run_cli
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+
+C_TESTS = ROOT / "tests" / "c"
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror"]
+# every example, with sqpmethod + qrqp where the file names a solver that cannot be generated
+GENERABLE = {"motor": {}, "pendulum": {}, "cart_pendulum": {},
+             "tracking": {"solver": "sqpmethod"}, "min_time": {"solver": "sqpmethod"},
+             "cart_pendulum_dae": {"solver": "sqpmethod"}}
+
+
+def nlp_of(name: str):
+    return compile_nlp(ROOT / "problems" / f"{name}.yaml", Overrides(**GENERABLE[name]))
+
+
+@pytest.fixture(scope="session")
+def exported(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("exported")
+    folders = {}
+    for name in GENERABLE:
+        folders[name] = build(nlp_of(name), root / name, f"{name}.yaml").directory
+    return folders
+
+
+def sh(command: list[str], cwd: Path) -> str:
+    result = subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result.stdout
+
+
+def loop_program(folder: Path, name: str) -> Path:
+    exe = folder / "run_loop"
+    if not exe.exists():
+        sh(["cc", *STRICT, "-O2", f"-DPREFIX={name}", f'-DHEADER="{name}.h"', f"-I{folder}",
+            "-o", str(exe), str(C_TESTS / "run_loop.c"), str(folder / f"lib{name}.a"), "-lm"],
+           folder)
+    return exe
+
+
+def parse_loop(text: str) -> dict[str, list]:
+    parsed: dict[str, list] = {"status": [], "iterations": [], "objective": [], "u": [], "x": []}
+    for line in text.splitlines():
+        words = line.split()
+        if words[0] == "step":
+            parsed["status"].append(int(words[3]))
+            parsed["iterations"].append(int(words[5]))
+            parsed["objective"].append(float(words[7]))
+            parsed["u"].append([float(v) for v in words[9:]])
+        elif words[0] == "x":
+            parsed["x"].append([float(v) for v in words[1:]])
+        elif words[0] == "x_opt":
+            parsed["x_opt"] = [float(v) for v in words[1:]]
+        elif words[0] == "T":
+            parsed["T"] = [float(words[1])]
+    return parsed
+
+
+@pytest.mark.parametrize("name", sorted(GENERABLE))
+def test_c_solution_equals_impactc_solve(name: str, exported: dict[str, Path]) -> None:
+    folder = exported[name]
+    c = parse_loop(sh([str(loop_program(folder, name)), "1"], folder))
+    nlp = nlp_of(name)
+    py = Solver(nlp).solve()
+    assert py.success and c["status"] == [0]
+    assert c["iterations"][0] == py.iterations
+    np.testing.assert_allclose(c["objective"][0], py.objective, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(c["u"][0], py.U[:, 0], rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(np.reshape(c["x_opt"], py.X.shape, order="F"), py.X, rtol=1e-8,
+                               atol=1e-8)
+    np.testing.assert_allclose(c["T"][0], py.T, rtol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["motor", "cart_pendulum"])
+def test_closed_loop_c_and_python_bindings_equal_casadi(name: str,
+                                                        exported: dict[str, Path]) -> None:
+    folder, steps = exported[name], 100
+    nlp = nlp_of(name)
+    x0 = nlp.problem.parameter(nlp.problem.x_current).values[0]
+    reference = closed_loop(nlp, x0, steps)
+    c = parse_loop(sh([str(loop_program(folder, name)), str(steps)], folder))
+    np.testing.assert_allclose(np.array(c["u"]).T, reference.U, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(np.array(c["x"]).T, reference.X[:, 1:], rtol=1e-8, atol=1e-8)
+    script = (f"import sys, numpy as np; sys.path.insert(0, {str(folder)!r})\n"
+              f"from {name} import *\n"
+              f"m = {''.join(p.title() for p in name.split('_'))}()\n"
+              f"x = np.array({list(map(float, x0))})\nX, U = [], []\n"
+              f"for _ in range({steps}):\n"
+              "    m.set('x_current', x)\n    assert m.solve() == 0\n"
+              "    u = m.get('u_opt', stage=0)\n    x = m.simulate(x, u)\n"
+              "    X.append(x); U.append(u)\n"
+              "np.save(sys.argv[1], np.hstack([np.array(U), np.array(X)]))\n")
+    out = folder / "loop.npy"
+    sh([sys.executable, "-c", script, str(out)], folder)
+    data = np.load(out)
+    nu = nlp.problem.model.nu
+    np.testing.assert_allclose(data[:, :nu].T, reference.U, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(data[:, nu:].T, reference.X[:, 1:], rtol=1e-8, atol=1e-8)
+
+
+def test_no_heap_use_while_solving(exported: dict[str, Path]) -> None:
+    folder = exported["motor"]
+    exe = folder / "malloc_count"
+    wrap = [f"-Wl,--wrap={f}" for f in ("malloc", "calloc", "realloc", "free")]
+    sh(["cc", *STRICT, "-O2", f"-I{folder}", "-o", str(exe), str(C_TESTS / "malloc_count.c"),
+        str(folder / "libmotor.a"), "-lm", *wrap], folder)
+    out = sh([str(exe)], folder)
+    assert "allocations in initialize: 1" in out  # the one calloc of the controller
+    assert "allocations during 100 closed-loop steps: 0" in out
+    assert "failed solves: 0" in out
+
+
+def test_static_memory_build_allocates_nothing(exported: dict[str, Path], tmp_path: Path) -> None:
+    folder = exported["motor"]
+    shutil.copytree(folder, tmp_path / "motor")
+    work = tmp_path / "motor"
+    sh(["make", "clean"], work)
+    sh(["make", "CFLAGS=-O2 -DMOTOR_STATIC_MEMORY"], work)
+    wrap = [f"-Wl,--wrap={f}" for f in ("malloc", "calloc", "realloc", "free")]
+    sh(["cc", *STRICT, "-O2", "-DMOTOR_STATIC_MEMORY", f"-I{work}", "-o", "mc",
+        str(C_TESTS / "malloc_count.c"), "libmotor.a", "-lm", *wrap], work)
+    out = sh(["./mc"], work)
+    assert "allocations in initialize: 0" in out
+    assert "allocations during 100 closed-loop steps: 0" in out
+
+
+def test_c_api_contract(exported: dict[str, Path]) -> None:
+    folder = exported["motor"]
+    exe = folder / "api_checks"
+    sh(["cc", *STRICT, "-O2", f"-I{folder}", "-o", str(exe), str(C_TESTS / "api_checks.c"),
+        str(folder / "libmotor.a"), "-lm"], folder)
+    result = subprocess.run([str(exe)], cwd=folder, capture_output=True, text=True, timeout=60)
+    assert "FAIL" not in result.stdout, result.stdout
+    assert result.returncode == 0 and "0 failures" in result.stdout
+    assert result.stdout.count("ok ") >= 40
+
+
+def test_own_c_compiles_strictly_and_as_cpp(exported: dict[str, Path]) -> None:
+    if shutil.which("c++") is None:
+        pytest.skip("no C++ compiler")
+    folder = exported["cart_pendulum_dae"]
+    for source in ("cart_pendulum_dae.c", "hello_world_cart_pendulum_dae.c"):
+        sh(["cc", *STRICT, "-O2", "-fsyntax-only", source], folder)
+        sh(["c++", "-x", "c++", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fsyntax-only",
+            source], folder)
+
+
+def test_two_controllers_in_one_program(exported: dict[str, Path], tmp_path: Path) -> None:
+    motor, pendulum = exported["motor"], exported["pendulum"]
+    exe = tmp_path / "two"
+    sh(["cc", *STRICT, "-O2", f"-I{motor}", f"-I{pendulum}", "-o", str(exe),
+        str(C_TESTS / "two_controllers.c"), str(motor / "libmotor.a"),
+        str(pendulum / "libpendulum.a"), "-lm"], tmp_path)
+    out = sh([str(exe)], tmp_path)
+    values = dict(line.rsplit(" ", 1) for line in out.splitlines())
+    nlp = nlp_of("motor")
+    p = nlp.parameter_vector({"x_meas": [0.1, 0]})
+    assert float(values["motor a u0"]) == pytest.approx(Solver(nlp).solve(p).U[0, 0], abs=1e-9)
+    assert float(values["motor b u0"]) == pytest.approx(Solver(nlp).solve().U[0, 0], abs=1e-9)
+    assert float(values["pendulum pos0"]) == pytest.approx(0.5, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ["motor", "cart_pendulum_dae"])
+def test_exported_symbols_all_carry_the_prefix(name: str, exported: dict[str, Path]) -> None:
+    out = sh(["nm", "-g", "--defined-only", f"lib{name}.a"], exported[name])
+    symbols = [line.split()[-1] for line in out.splitlines() if re.match(r"^[0-9a-f]+ [A-Z] ",
+                                                                         line)]
+    assert symbols and all(s.startswith(f"{name}_") for s in symbols), \
+        [s for s in symbols if not s.startswith(f"{name}_")]
+
+
+def test_self_contained_libm_only(exported: dict[str, Path]) -> None:
+    folder = exported["cart_pendulum"]
+    makefile = (folder / "Makefile").read_text()
+    assert "LDLIBS = -lm\n" in makefile and "/" not in makefile.split("LDLIBS = ")[1].split()[0]
+    out = sh(["ldd", "libcart_pendulum.so"], folder) + sh(["ldd", "hello_world_cart_pendulum"],
+                                                           folder)
+    libraries = {line.split()[0] for line in out.splitlines() if line.strip()}
+    allowed = re.compile(r"^(linux-vdso\.so\.1|libc\.so\.6|libm\.so\.6|/lib.*ld-linux.*|"
+                         r"libcart_pendulum\.so:|hello_world_cart_pendulum:)$")
+    assert all(allowed.match(lib) for lib in libraries), libraries
+    assert "casadi" not in out
+
+
+def test_folder_builds_with_cmake_after_a_move(exported: dict[str, Path], tmp_path: Path) -> None:
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed")
+    moved = tmp_path / "elsewhere" / "motor"
+    shutil.copytree(exported["motor"], moved)
+    for artifact in moved.glob("*.o"):
+        artifact.unlink()
+    sh(["cmake", "-S", ".", "-B", "cmake-build", "-DCMAKE_BUILD_TYPE=Release"], moved)
+    sh(["cmake", "--build", "cmake-build", "-j2"], moved)
+    out = sh(["./cmake-build/hello_world_motor"], moved)
+    assert "step  9: status 0" in out
+
+
+def test_generated_files_are_marked_and_have_no_leftover_tags(exported: dict[str, Path]) -> None:
+    folder = exported["motor"]
+    for path in folder.iterdir():
+        if path.suffix in (".c", ".h", ".py", ".md", ".txt") or path.name == "Makefile":
+            text = path.read_text()
+            if path.name.startswith("motor_casadi"):
+                assert "automatically generated by CasADi" in text
+                continue
+            assert "generated by impactc" in text.splitlines()[0], path
+            assert "do not edit" in text.splitlines()[0], path
+            assert "{{" not in text and "{%" not in text, path
+            assert not re.search(r"20\d\d-\d\d-\d\d", text), path
+
+
+def test_build_twice_gives_byte_identical_sources(tmp_path: Path) -> None:
+    nlp = nlp_of("motor")
+    a = build(nlp, tmp_path / "a", "motor.yaml", compile_and_run=False).directory
+    b = build(nlp_of("motor"), tmp_path / "b", "motor.yaml", compile_and_run=False).directory
+    names = sorted(p.name for p in a.iterdir())
+    assert names == sorted(p.name for p in b.iterdir())
+    for n in names:
+        assert (a / n).read_bytes() == (b / n).read_bytes(), n
+
+
+def test_failed_build_leaves_the_earlier_output(tmp_path: Path) -> None:
+    out = tmp_path / "motor"
+    first = run_cli("build", "problems/motor.yaml", "-o", str(out), "--no-compile")
+    assert first.returncode == 0, first.stderr
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    env_cc = dict(os.environ)
+    result = subprocess.run([sys.executable, "-m", "impactc", "build", "problems/motor.yaml",
+                             "-o", str(out)], cwd=ROOT, capture_output=True, text=True,
+                            env={**env_cc, "CC": "/nonexistent/cc"}, timeout=600)
+    assert result.returncode == 70 and "build failed" in result.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["motor"]  # no staging folder left
+
+
+def test_build_refuses_a_solver_that_cannot_be_exported() -> None:
+    result = run_cli("build", "problems/min_time.yaml", "--no-compile", "-o", "/nonexistent/x")
+    assert result.returncode == 1
+    assert "problems/min_time.yaml:42:9: error: the solver 'ipopt' cannot be exported" in \
+        result.stderr
+    qp = run_cli("build", "problems/motor.yaml", "--qpsol", "osqp", "--no-compile")
+    assert qp.returncode == 1 and "the QP solver 'osqp' cannot be exported" in qp.stderr
+
+
+def test_build_command_prints_files_time_memory(tmp_path: Path) -> None:
+    result = run_cli("build", "problems/motor.yaml", "-o", str(tmp_path / "m"))
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    for fragment in ("motor_casadi.c", "libmotor.so", "generated in", "compiled in",
+                     "static memory of one controller:", "self-contained: yes",
+                     "hello world (c):", "hello world (python):"):
+        assert fragment in out
+    manifest = (tmp_path / "m" / "manifest.json").read_text()
+    assert '"self_contained": true' in manifest and '"source_sha256"' in manifest
