@@ -31,5 +31,14 @@ lint: install
 clean:
 	rm -rf $(VENV) build out .pytest_cache
 
-bench: install
+IMPACT_VENV := .venv-impact
+
+# IMPACT (impact-meco) lives in its own environment: it pins its own casadi and rockit.
+$(IMPACT_VENV)/.installed:
+	$(PYTHON) -m venv $(IMPACT_VENV)
+	$(IMPACT_VENV)/bin/python -m pip install --quiet --disable-pip-version-check impact-meco
+	touch $@
+
+bench: install $(IMPACT_VENV)/.installed
 	$(PY) benchmarks/bench_solve.py
+	$(PY) benchmarks/bench_export.py

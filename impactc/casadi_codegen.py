@@ -13,7 +13,7 @@ import casadi as ca
 
 from impactc.diagnostics import Diagnostic, Position, ProblemError
 from impactc.nlp import Nlp
-from impactc.solve import step_function
+from impactc.solve import expand_for_export, step_function
 from impactc.solvers import QPSOLS, solver_options
 
 ROLES = ("step", "bounds", "trajectories", "simulate")
@@ -58,9 +58,9 @@ def export_functions(nlp: Nlp) -> dict[str, ca.Function]:
     bounds = functions["bounds"].expand() if expand else functions["bounds"]
     trajectories = functions["trajectories"]
     simulate = nlp.simulator
-    # expand=False keeps the stage functions mapped: each is generated once, called in a loop
     return {
-        "step": step_function(nlp, options, False, name=f"{prefix}_cg_step"),
+        "step": step_function(nlp, options, expand_for_export(nlp, options),
+                              name=f"{prefix}_cg_step"),
         "bounds": _renamed(bounds, f"{prefix}_cg_bounds"),
         "trajectories": _renamed(trajectories, f"{prefix}_cg_trajectories"),
         "simulate": _renamed(simulate, f"{prefix}_cg_simulate"),

@@ -73,8 +73,8 @@ class Solver:
         nlp, config = self.nlp, self.config
         options = solver_options(config, nlp)
         if config.name == "sqpmethod":
-            # not expanded: the very graph the C export generates, so both agree to the bit
-            return SqpSteps(nlp, options, expand=False)
+            # the very graph the C export generates, so that both agree to the bit
+            return SqpSteps(nlp, options, expand=expand_for_export(nlp, options))
         problem = {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
         if backend == "nlpsol":
             return ca.nlpsol("solver", config.name, problem, {"expand": expand, **options})
@@ -136,8 +136,10 @@ class SqpSteps:
               lbg: np.ndarray, ubg: np.ndarray,
               lam: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[Any, ...]:
         w = np.array(w0, dtype=float)
-        lam_w, lam_g = (np.zeros(self.nw), np.zeros(self.ng)) if lam is None else \
-            (np.array(lam[0], dtype=float), np.array(lam[1], dtype=float))
+        if lam is None:
+            lam_w, lam_g = np.zeros(self.nw), np.zeros(self.ng)
+        else:  # a hot start, flushed as the exported C does it (see TINY in the C API)
+            w, lam_w, lam_g = (flush_tiny(np.array(v, dtype=float)) for v in (w, *lam))
         f = float("nan")
         for iteration in range(self.max_iter + 1):
             out = self.step(x0=w, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, lam_x0=lam_w,
@@ -152,6 +154,33 @@ class SqpSteps:
                 return w, f, True, "Solve_Succeeded", iteration, lam_w, lam_g
             w, lam_w, lam_g = w_new, lam_w_new, lam_g_new
         return w, f, False, "Maximum_Iterations_Exceeded", self.max_iter, lam_w, lam_g
+
+
+TINY = 1e-150  # hot-start values below this are zero: they would turn denormal
+
+
+def flush_tiny(values: np.ndarray) -> np.ndarray:
+    values[np.abs(values) < TINY] = 0.0
+    return values
+
+
+# Expanding the NLP into one SX graph makes the generated solver faster but unrolls the
+# horizon: worth it while the expanded problem is small.
+EXPAND_LIMIT = 10_000
+
+
+def expand_for_export(nlp: Nlp, options: dict[str, Any]) -> bool:
+    """The solver option 'expand' if given; else expand a small SX problem, keep a large one
+    mapped (each stage function generated once, called in a loop)."""
+    if nlp.problem.model.symbolic is not ca.SX:
+        return False
+    if "expand" in options:
+        return bool(options["expand"])
+    try:
+        size = ca.Function("nlp", [nlp.w, nlp.p], [nlp.f, nlp.g]).expand().n_instructions()
+    except RuntimeError:  # a rootfinder (implicit integrator) does not expand
+        return False
+    return size <= EXPAND_LIMIT
 
 
 def step_function(nlp: Nlp, options: dict[str, Any], expand: bool,

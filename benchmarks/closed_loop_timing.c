@@ -1,0 +1,58 @@
+/* Time per step of a warm-started closed loop through an exported controller.
+ * Compiled per problem with -DPREFIX=<name> -DHEADER='"<name>.h"' (POSIX clock for timing).
+ * Usage: closed_loop_timing STEPS [ftz]   (ftz: flush denormals to zero, x86 SSE only) */
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
+
+#include HEADER
+
+#define CAT(a, b) a##_##b
+#define XCAT(a, b) CAT(a, b)
+#define API(f) XCAT(PREFIX, f)
+
+static double now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static int compare(const void* a, const void* b) {
+  double x = *(const double*)a, y = *(const double*)b;
+  return (x > y) - (x < y);
+}
+
+int main(int argc, char** argv) {
+  int steps = argc > 1 ? atoi(argv[1]) : 200, step, i, failures = 0, iterations = 0;
+  double x[64], x_next[64], u[64], *times = (double*)malloc(sizeof(double) * (size_t)steps);
+  API(struct)* m = API(initialize)(NULL, NULL);
+  if (argc > 2 && strcmp(argv[2], "ftz") == 0) {
+#if defined(__SSE__)
+    _mm_setcsr(_mm_getcsr() | 0x8040); /* flush to zero, denormals are zero */
+#endif
+  }
+  API(get)(m, "x_current", IMPACT_ALL, 0, x, IMPACT_FULL);
+  for (step = 0; step < steps; ++step) {
+    double t0;
+    API(set)(m, "x_current", IMPACT_ALL, 0, x, IMPACT_FULL);
+    t0 = now();
+    failures += API(solve)(m) != 0;
+    times[step] = now() - t0;
+    iterations += API(get_stats)(m)->iterations;
+    API(get)(m, "u_opt", IMPACT_ALL, 0, u, IMPACT_FULL);
+    API(simulate)(m, x, u, x_next);
+    for (i = 0; i < API(get_nx)(m); ++i) x[i] = x_next[i];
+  }
+  qsort(times + 1, (size_t)(steps - 1), sizeof(double), compare); /* step 0 is a cold start */
+  printf("median_us %.2f max_us %.2f mean_iterations %.2f failures %d\n",
+         1e6 * times[1 + (steps - 1) / 2], 1e6 * times[steps - 1],
+         (double)iterations / steps, failures);
+  API(destroy)(m);
+  free(times);
+  return 0;
+}
