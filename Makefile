@@ -5,7 +5,7 @@ PY      := $(VENV)/bin/python
 IMPACTC := $(VENV)/bin/impactc
 STAMP   := $(VENV)/.installed
 
-.PHONY: install test test-fast demo lint bench clean
+.PHONY: install test test-fast demo lint bench offset-free clean
 
 install: $(STAMP)
 
@@ -24,6 +24,10 @@ demo: install
 	$(IMPACTC) check problems/motor.yaml
 	$(IMPACTC) build problems/motor.yaml -o build/motor
 	./build/motor/hello_world_motor
+
+# The IMPACT paper's application: offset-free vs plain MPC of the DC motor, with its figure.
+offset-free: install
+	cd examples/motor_offset_free && ../../$(PY) offset_free.py --plot motor_offset_free.png
 
 lint: install
 	$(VENV)/bin/ruff check impactc tests

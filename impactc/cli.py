@@ -170,3 +170,72 @@ def build(file: str, output: str | None, no_compile: bool, **problem: Any) -> in
         click.echo(f"hello world ({language}):")
         click.echo("  " + "\n  ".join(text.strip().splitlines()[-3:]))
     return 0
+
+
+def _disturbance(text: str | None, nu: int) -> Any:
+    if text is None:
+        return None
+    import numpy as np
+    values, sep, at = text.partition("@")
+    try:
+        vector = np.array([float(v) for v in values.split(",")])
+        start = float(at) if sep else 0.0
+    except ValueError:
+        raise click.UsageError(f"--disturbance takes VALUE[,VALUE...][@TIME], got '{text}'")
+    if vector.size not in (1, nu):
+        raise click.UsageError(f"--disturbance needs 1 or {nu} values, got {vector.size}")
+    return np.resize(vector, nu), start
+
+
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--duration", type=click.FloatRange(min=0, min_open=True),
+              help="Simulated time in seconds.")
+@click.option("--steps", type=click.IntRange(min=1), help="Number of sample steps.")
+@click.option("--plant", type=click.Path(dir_okay=False),
+              help="Another model file as plant (default: the problem's model).")
+@click.option("--schedule", type=click.Path(dir_okay=False),
+              help="Parameter values over time: schedule: [{t: 1, set: {x_s: [-3, 0]}}].")
+@click.option("--disturbance", metavar="VALUE[,VALUE...][@TIME]",
+              help="Added to the plant's input from TIME on (default 0).")
+@click.option("--compiled", type=click.Path(file_okay=False, exists=True),
+              help="Run the controller through an exported folder's Python bindings.")
+@click.option("--csv", "csv_path", type=click.Path(dir_okay=False), help="Write a CSV.")
+@_problem_options
+@click.option("--plot", type=click.Path(dir_okay=False), help="Plot the loop to a PNG.")
+@_guarded
+def simulate(file: str, duration: float | None, steps: int | None, plant: str | None,
+             schedule: str | None, disturbance: str | None, compiled: str | None,
+             csv_path: str | None, plot: str | None, **problem: Any) -> int:
+    """Run the problem's MPC in closed loop against a plant."""
+    import sys
+    from pathlib import Path
+
+    from impactc import simulation as sim
+    nlp = _compile(file, **problem)
+    if not nlp.problem.x_current:
+        raise click.UsageError("the problem has no x_current parameter (an 'at: t0' "
+                               "constraint x == parameter): it cannot take a measured state")
+    dt = sim.sample_time(nlp)
+    count = steps or (int(round(duration / dt)) if duration else nlp.N)
+    p = nlp.p_default.copy()
+    controller = sim.CompiledController(Path(compiled), nlp, p) if compiled else \
+        sim.CasadiController(nlp, p)
+    plant_step = sim.file_plant(plant, nlp, dt) if plant else sim.model_plant(nlp, dt)
+    events = sim.load_schedule(schedule) if schedule else []
+    dist = _disturbance(disturbance, nlp.problem.model.nu)
+    if sys.stderr.isatty() and count > 50:
+        with click.progressbar(length=count, label="simulating", file=sys.stderr) as bar:
+            result = sim.simulate(nlp, count, controller, plant_step, p, events, dist,
+                                  progress=bar.update)
+    else:
+        result = sim.simulate(nlp, count, controller, plant_step, p, events, dist)
+    if csv_path:
+        sim.write_csv(nlp, result, csv_path)
+    if plot:
+        sim.plot_simulation(nlp, result, plot)
+    click.echo(result.summary())
+    final = ", ".join(f"{v.name} = {result.X[i, -1]:.6g}"
+                      for i, v in enumerate(nlp.problem.model.states))
+    click.echo(f"final state: {final}")
+    return EXIT_SOLVER if result.failed_steps else 0
