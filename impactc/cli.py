@@ -181,7 +181,8 @@ def _disturbance(text: str | None, nu: int) -> Any:
         vector = np.array([float(v) for v in values.split(",")])
         start = float(at) if sep else 0.0
     except ValueError:
-        raise click.UsageError(f"--disturbance takes VALUE[,VALUE...][@TIME], got '{text}'")
+        raise click.UsageError(f"--disturbance takes VALUE[,VALUE...][@TIME], got '{text}'") \
+            from None
     if vector.size not in (1, nu):
         raise click.UsageError(f"--disturbance needs 1 or {nu} values, got {vector.size}")
     return np.resize(vector, nu), start
