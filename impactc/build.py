@@ -57,7 +57,8 @@ def _build_into(nlp: Nlp, directory: Path, source_name: str,
     start = time.perf_counter()
     code = casadi_codegen.generate(nlp, directory)
     view_ = view(nlp, code, source_name)
-    targets = [t for t in ("c", "python") if t == "c" or t in nlp.problem.export]
+    targets = [t for t in ("c", "python", "simulink", "matlab")
+               if t == "c" or t in nlp.problem.export]
     render_targets(view_, targets, directory)
     (directory / "manifest.json").write_text(
         json.dumps(manifest(nlp, code, view_), indent=2, sort_keys=True) + "\n")

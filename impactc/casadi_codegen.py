@@ -16,7 +16,7 @@ from impactc.nlp import Nlp
 from impactc.solve import expand_for_export, step_function
 from impactc.solvers import QPSOLS, solver_options
 
-ROLES = ("step", "bounds", "trajectories", "simulate")
+ROLES = ("step", "bounds", "trajectories", "simulate", "objective")
 
 
 @dataclass(frozen=True)
@@ -55,16 +55,26 @@ def export_functions(nlp: Nlp) -> dict[str, ca.Function]:
     expand = nlp.problem.model.symbolic is ca.SX
     options = solver_options(nlp.problem.solver, nlp)
     functions = nlp.functions()
-    bounds = functions["bounds"].expand() if expand else functions["bounds"]
+    bounds = _expanded(functions["bounds"]) if expand else functions["bounds"]
     trajectories = functions["trajectories"]
     simulate = nlp.simulator
+    objective = ca.Function("objective", [nlp.w, nlp.p], [nlp.f], ["w", "p"], ["f"])
+    objective = _expanded(objective) if expand else objective
     return {
         "step": step_function(nlp, options, expand_for_export(nlp, options),
                               name=f"{prefix}_cg_step"),
         "bounds": _renamed(bounds, f"{prefix}_cg_bounds"),
         "trajectories": _renamed(trajectories, f"{prefix}_cg_trajectories"),
         "simulate": _renamed(simulate, f"{prefix}_cg_simulate"),
+        "objective": _renamed(objective, f"{prefix}_cg_objective"),
     }
+
+
+def _expanded(function: ca.Function) -> ca.Function:
+    try:
+        return function.expand()
+    except RuntimeError:  # an implicit integrator (rootfinder) does not expand
+        return function
 
 
 def _renamed(function: ca.Function, name: str) -> ca.Function:

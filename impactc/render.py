@@ -14,6 +14,7 @@ import numpy as np
 from impactc import __version__
 from impactc.casadi_codegen import GeneratedCode
 from impactc.nlp import Nlp
+from impactc.simulink import sfunction_view, slx_blocks
 from impactc.solvers import solver_options
 from impactc.transcription.assembly import guess_trajectories
 
@@ -26,6 +27,13 @@ TARGETS: dict[str, list[tuple[str, str]]] = {
           ("c/CMakeLists.txt.j2", "CMakeLists.txt"), ("docs/README.md.j2", "README.md")],
     "python": [("python/bindings.py.j2", "{name}.py"),
                ("python/hello_world.py.j2", "hello_world_{name}.py")],
+    "simulink": [("simulink/mpc_sfunction.c.j2", "{name}_sfunction.c"),
+                 ("simulink/plant_sfunction.c.j2", "{name}_plant_sfunction.c"),
+                 ("simulink/cost_sfunction.c.j2", "{name}_cost_sfunction.c"),
+                 ("simulink/build_sfunction.m.j2", "build_{name}_sfunction.m")],
+    "matlab": [("matlab/mex.c.j2", "{name}_mex.c"), ("matlab/class.m.j2", "{class_name}.m"),
+               ("matlab/build_mex.m.j2", "build_{name}_mex.m"),
+               ("matlab/hello_world.m.j2", "hello_world_{name}.m")],
 }
 
 
@@ -40,8 +48,13 @@ def render_targets(view: dict[str, Any], targets: list[str], directory: Path) ->
     written = []
     for target in targets:
         for template, output in TARGETS.get(target, []):
-            path = directory / output.format(name=view["name"])
+            path = directory / output.format(name=view["name"], class_name=view["class_name"])
             path.write_text(environment().get_template(template).render(**view))
+            written.append(path)
+        if target == "simulink":
+            from impactc.simulink import write_slx
+            path = directory / f"{view['name']}.slx"
+            write_slx(environment(), view, path)
             written.append(path)
     return written
 
@@ -89,7 +102,7 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str) -> dict[str, Any]:
         "z_traj": model.nz * (N + 1), "xc": xc_flat.size, "nparam": len(params),
         "iw": work["iw"], "w": work["w"]}.items()}
     name = problem.name
-    return {
+    result = {
         "banner": BANNER.format(version=__version__, source=source_name),
         "name": name, "NAME": name.upper(), "class_name": _class_name(name),
         "description": problem.description, "version": __version__,
@@ -132,6 +145,9 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str) -> dict[str, Any]:
         "casadi_source": code.source, "casadi_header": code.header,
         "exports": list(problem.export),
     }
+    result["sfun"] = sfunction_view(result)
+    result["slx_blocks"] = slx_blocks(result)
+    return result
 
 
 def _variable(v: Any) -> dict[str, str]:

@@ -15,35 +15,14 @@ import pytest
 
 from impactc.build import build
 from impactc.closed_loop import closed_loop
-from impactc.overrides import Overrides
-from impactc.pipeline import compile_nlp
 from impactc.solve import Solver
 
-from conftest import ROOT, run_cli
+from conftest import GENERABLE, ROOT, nlp_of, run_cli
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 C_TESTS = ROOT / "tests" / "c"
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror"]
-# every example, with sqpmethod + qrqp where the file names a solver that cannot be generated
-GENERABLE = {"motor": {}, "pendulum": {}, "cart_pendulum": {},
-             "tracking": {"solver": "sqpmethod"}, "min_time": {"solver": "sqpmethod"},
-             "cart_pendulum_dae": {"solver": "sqpmethod"}}
-
-
-def nlp_of(name: str):
-    return compile_nlp(ROOT / "problems" / f"{name}.yaml", Overrides(**GENERABLE[name]))
-
-
-@pytest.fixture(scope="session")
-def exported(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("exported")
-    folders = {}
-    for name in GENERABLE:
-        folders[name] = build(nlp_of(name), root / name, f"{name}.yaml").directory
-    return folders
-
-
 def sh(command: list[str], cwd: Path) -> str:
     result = subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stdout + result.stderr

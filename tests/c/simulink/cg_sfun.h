@@ -1,0 +1,1 @@
+/* The S-functions end by including cg_sfun.h outside MATLAB: nothing to add here. */
