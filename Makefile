@@ -30,7 +30,7 @@ offset-free: install
 	cd examples/motor_offset_free && ../../$(PY) offset_free.py --plot motor_offset_free.png
 
 lint: install
-	$(VENV)/bin/ruff check impactc tests
+	$(VENV)/bin/ruff check impactc tests examples benchmarks
 
 clean:
 	rm -rf $(VENV) build out .pytest_cache

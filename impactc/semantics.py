@@ -51,12 +51,12 @@ def build_problem(validated: ValidatedInput) -> Problem:
     t, T = symbolic.sym("t"), symbolic.sym("T")
     param_symbols = {p.name: p.symbol for p in parameters}
     model = build_model(validated.model_data, validated.model_where, param_symbols,
-                        _time_scope(model_names, t, T), errors)
+                        {"t": t, "T": T}, errors)
     if model is None:
         errors.raise_if_errors()
     assert model is not None
     _warn_shadowing(validated.model_where, model_names, errors)
-    scope = _problem_scope(model, param_symbols, t, T, model_names)
+    scope = _problem_scope(model, param_symbols, t, T)
     horizon = _horizon(src, data, parameters, errors)
     problem = Problem(
         name=data["name"], description=data.get("description", ""), file=src.file, model=model,
@@ -129,12 +129,7 @@ def _warn_shadowing(where: ModelSource, model_names: dict, errors: Collector) ->
                            f"({BUILTINS[name]}) in expressions")
 
 
-def _time_scope(model_names: dict, t: Any, T: Any) -> dict[str, Any]:
-    return {"t": t, "T": T}
-
-
-def _problem_scope(model: Model, params: dict[str, Any], t: Any, T: Any,
-                   model_names: dict) -> dict[str, Any]:
+def _problem_scope(model: Model, params: dict[str, Any], t: Any, T: Any) -> dict[str, Any]:
     scope: dict[str, Any] = {"t": t, "T": T, "x": model.x, "u": model.u, "z": model.z}
     scope.update({v.name: model.x[i] for i, v in enumerate(model.states)})
     scope.update({v.name: model.z[i] for i, v in enumerate(model.algebraic)})

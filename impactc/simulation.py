@@ -87,9 +87,10 @@ def model_plant(nlp: Nlp, sample_time: float,
     return _rk4_plant(f, sample_time, substeps, nlp, model.nx, model.nu)
 
 
-def _rk4_plant(f: ca.Function, dt: float, substeps: int, nlp: Nlp, nx: int, nu: int):
-    x, u, ps = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("ps", f.size1_in(2))
-    T = _horizon_value(nlp)
+def _rk4(f: ca.Function, dt: float, substeps: int, T: float) -> ca.Function:
+    """(x, u, ps) -> x after dt, by RK4 with ``substeps`` steps on f(x, u, ps, t, T)."""
+    x, u = ca.MX.sym("x", f.size1_in(0)), ca.MX.sym("u", f.size1_in(1))
+    ps = ca.MX.sym("ps", f.size1_in(2))
     h, xk = dt / substeps, x
     for i in range(substeps):
         t = i * h
@@ -98,7 +99,11 @@ def _rk4_plant(f: ca.Function, dt: float, substeps: int, nlp: Nlp, nx: int, nu: 
         k3 = f(xk + h / 2 * k2, u, ps, t + h / 2, T)
         k4 = f(xk + h * k3, u, ps, t + h, T)
         xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    step = ca.Function("plant", [x, u, ps], [xk])
+    return ca.Function("plant", [x, u, ps], [xk])
+
+
+def _rk4_plant(f: ca.Function, dt: float, substeps: int, nlp: Nlp, nx: int, nu: int):
+    step = _rk4(f, dt, substeps, _horizon_value(nlp))
     stage0 = nlp.stage_index[:, 0]
 
     def plant(xv: np.ndarray, uv: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -148,16 +153,8 @@ def file_plant(path: str, nlp: Nlp, sample_time: float):
     default = np.concatenate(values) if values else np.zeros(0)
     f = ca.Function("f", [model.x, model.u, ca.vertcat(symbolic(0, 1), *params.values()), t, T],
                     [model.ode])
-    x, u = ca.MX.sym("x", ours.nx), ca.MX.sym("u", ours.nu)
-    h, xk = sample_time / PLANT_SUBSTEPS, x
-    for i in range(PLANT_SUBSTEPS):
-        k1 = f(xk, u, default, i * h, 0)
-        k2 = f(xk + h / 2 * k1, u, default, i * h + h / 2, 0)
-        k3 = f(xk + h / 2 * k2, u, default, i * h + h / 2, 0)
-        k4 = f(xk + h * k3, u, default, i * h + h, 0)
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    step = ca.Function("plant", [x, u], [xk])
-    return lambda xv, uv, p: np.array(step(xv, uv)).ravel()
+    step = _rk4(f, sample_time, PLANT_SUBSTEPS, 0.0)
+    return lambda xv, uv, p: np.array(step(xv, uv, default)).ravel()
 
 
 def _horizon_value(nlp: Nlp) -> float:

@@ -13,7 +13,7 @@ from impactc.diagnostics import Diagnostic, Position, ProblemError
 from impactc.nlp import Nlp
 from impactc.problem import SolverConfig
 from impactc.qp import nonlinear_terms
-from impactc.solvers import QPSOLS, SOLVERS, qp_backends, solver_options
+from impactc.solvers import SOLVERS, qp_backends, solver_options
 
 
 @dataclass(frozen=True)
@@ -190,6 +190,3 @@ def step_function(nlp: Nlp, options: dict[str, Any], expand: bool,
     step_options = {**options, "max_iter": 1, "calc_lam_p": False, "expand": expand}
     return ca.nlpsol(name, "sqpmethod", problem, step_options)
 
-
-def known_qpsols() -> list[str]:
-    return list(QPSOLS)
