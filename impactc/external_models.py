@@ -23,7 +23,7 @@ def _load_function(kind: str, path: str, mtime: float) -> tuple[Any, dict[str, l
     inputs = [name for name, n in (("x", dae.nx()), ("u", dae.nu()), ("p", dae.np()))
               if n > 0]
     outputs = ["ode"] + (["y"] if dae.ny() > 0 else [])
-    function = dae.create("fmu_model", inputs, outputs)
+    function = dae.create("fmu_model", inputs, outputs, {"uses_directional_derivatives": False})
     names = {"x": dae.x(), "u": dae.u(), "p": dae.p(), "y": dae.y()}
     return function, names
 

@@ -80,3 +80,19 @@ def test_shadowing_a_builtin_name_warns(tmp_path: Path) -> None:
     result = run_cli("check", str(path))
     assert result.returncode == 0, result.stderr
     assert "warning: the state 't' hides the built-in 't' (time)" in result.stderr
+
+
+def test_an_internal_error_is_one_short_line_and_exit_70(monkeypatch) -> None:
+    from click.testing import CliRunner
+
+    import impactc.checking
+    from impactc.cli import main
+
+    def broken(files):
+        raise RuntimeError("simulated bug")
+    monkeypatch.setattr(impactc.checking, "check_files", broken)
+    monkeypatch.delenv("IMPACTC_DEBUG", raising=False)
+    result = CliRunner().invoke(main, ["check", "problems/motor.yaml"])
+    assert result.exit_code == 70
+    assert "impactc: internal error: RuntimeError: simulated bug" in result.output
+    assert "Traceback" not in result.output

@@ -230,3 +230,40 @@ def test_impact_furuta_model_loads_unchanged(tmp_path: Path) -> None:
     result = run_cli("check", str(path))
     assert result.returncode == 0, result.stderr
     assert "warning: the output 'T' hides the built-in 'T' (the horizon length)" in result.stderr
+
+
+def test_an_fmu_model_is_refused_for_export(tmp_path: Path) -> None:
+    fmu = make_fmu(tmp_path)
+    model = tmp_path / "m.yaml"
+    model.write_text("differential_states: [{name: theta}, {name: omega}]\n"
+                     "controls: [{name: v}]\n"
+                     f"equations: {{external: {{type: fmu, file_name: {fmu.name}}}}}\n")
+    path = problem_around(tmp_path, model).read_text().replace("name: ipopt",
+                                                               "name: sqpmethod")
+    problem = tmp_path / "fmu_problem.yaml"
+    problem.write_text(path)
+    result = run_cli("build", str(problem), "--no-compile", "-o", str(tmp_path / "out"))
+    assert result.returncode == 1
+    assert "the model is an FMU: its binary is needed at run time" in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_fmu_model_solves_to_the_optimum_of_the_same_equations_inline(tmp_path: Path) -> None:
+    from impactc.pipeline import compile_nlp
+    from impactc.solve import Solver
+    fmu = make_fmu(tmp_path)
+    declarations = "differential_states: [{name: theta}, {name: omega}]\ncontrols: [{name: v}]\n"
+    models = {"fmu": f"equations: {{external: {{type: fmu, file_name: {fmu.name}}}}}\n",
+              "inline": "equations: {inline: {ode: {theta: omega, omega: -12.5*omega + 230*v}}}\n"}
+    objectives = {}
+    for kind, equations in models.items():
+        model = tmp_path / f"{kind}.yaml"
+        model.write_text(declarations + equations)
+        problem = problem_around(tmp_path, model)
+        problem.write_text(problem.read_text().replace("objective:", "constraints:\n"
+                           "  - {at: t0, expr: 'x == vertcat(1, 0)'}\n"
+                           "  - {expr: '-1 <= v <= 1'}\nobjective:"))
+        result = Solver(compile_nlp(problem)).solve()
+        assert result.success, (kind, result.status)
+        objectives[kind] = result.objective
+    assert objectives["fmu"] == pytest.approx(objectives["inline"], rel=1e-6)

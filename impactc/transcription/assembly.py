@@ -19,6 +19,7 @@ from impactc.transcription.stages import (
     ParameterLayout,
     Stage,
     horizon_expr,
+    over_grid,
     parameter_layout,
     stage_parameters,
 )
@@ -60,6 +61,7 @@ class Grid:
     PS: Any  # nps x (N+1)
     t: Any  # 1 x (N+1)
     T: Any
+    symbolic: Any = ca.SX  # the IR's symbol type (decides how stage functions are mapped)
 
     @property
     def N(self) -> int:
@@ -74,7 +76,7 @@ class Grid:
         """``function`` (a stage function) at grid points ks: one column per point."""
         if not ks:
             return [ca.MX(function.size1_out(i), 0) for i in range(function.n_out())]
-        mapped = function.map(len(ks)) if len(ks) > 1 else function
+        mapped = over_grid(function, len(ks), self.symbolic)
         contiguous = ks == list(range(ks[0], ks[-1] + 1))
         cols = slice(ks[0], ks[-1] + 1) if contiguous else ks
         out = mapped(self.X[:, cols], self.U_at(ks), self.Z[:, cols], self.PS[:, cols],
@@ -85,7 +87,7 @@ class Grid:
         """Like evaluate, for expressions of the parameters only (bounds): no w inside."""
         if not ks:
             return [ca.MX(function.size1_out(i), 0) for i in range(function.n_out())]
-        mapped = function.map(len(ks)) if len(ks) > 1 else function
+        mapped = over_grid(function, len(ks), self.symbolic)
         n = len(ks)
         out = mapped(ca.MX(self.X.shape[0], n), ca.MX(self.U.shape[0], n),
                      ca.MX(self.Z.shape[0], n), self.PS[:, ks], ca.MX(1, n), ca.repmat(T, 1, n))
@@ -125,9 +127,10 @@ def start(problem: Problem, method: Method, declare: Any) -> tuple[Layout, Any, 
     return layout, w, p, playout, T
 
 
-def make_grid(X: Any, U: Any, Z: Any, p: Any, playout: ParameterLayout, T: Any, N: int) -> Grid:
+def make_grid(X: Any, U: Any, Z: Any, p: Any, playout: ParameterLayout, T: Any, N: int,
+              symbolic: Any = ca.SX) -> Grid:
     t = T * ca.DM(np.arange(N + 1).reshape(1, -1) / N)
-    return Grid(X, U, Z, stage_parameters(p, playout), t, T)
+    return Grid(X, U, Z, stage_parameters(p, playout), t, T, symbolic)
 
 
 def where(c: Constraint) -> str:

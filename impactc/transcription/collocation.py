@@ -9,7 +9,7 @@ from impactc.nlp import Nlp
 from impactc.problem import Method, Problem
 from impactc.transcription import assembly, integrators
 from impactc.transcription.integrators import collocation_equations
-from impactc.transcription.stages import Stage, make_stage
+from impactc.transcription.stages import Stage, make_stage, over_grid
 
 
 def _interval_function(stage: Stage, method: Method) -> ca.Function:
@@ -42,8 +42,8 @@ def direct_collocation(problem: Problem, method: Method) -> Nlp:
     Z = ca.horzcat(*[layout.take(w, "z", k) for k in range(N + 1)])
     Xc = ca.horzcat(*[layout.take(w, "xc", k) for k in range(N)])
     Zc = ca.horzcat(*[layout.take(w, "zc", k) for k in range(N)])
-    grid = assembly.make_grid(X, U, Z, p, playout, T, N)
-    interval = _interval_function(stage, method).map(N)
+    grid = assembly.make_grid(X, U, Z, p, playout, T, N, stage.symbolic)
+    interval = over_grid(_interval_function(stage, method), N, stage.symbolic)
     residual, x_end, Q = interval(X[:, :N], Xc, Zc, U, grid.PS[:, :N], grid.t[:, :N],
                                   ca.repmat(T, 1, N))
     rows = assembly.Rows(N)

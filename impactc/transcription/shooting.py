@@ -14,7 +14,7 @@ import casadi as ca
 from impactc.nlp import Nlp
 from impactc.problem import Method, Problem
 from impactc.transcription import assembly, integrators
-from impactc.transcription.stages import Stage, make_stage
+from impactc.transcription.stages import Stage, make_stage, over_grid
 
 
 def make_integrator(stage: Stage, method: Method) -> ca.Function:
@@ -47,15 +47,16 @@ def transcribe_shooting(problem: Problem, method: Method, single: bool) -> Nlp:
     if single:
         X0 = layout.take(w, "x", 0)
         X = ca.MX(model.nx, N + 1)  # filled below from the forward simulation
-        grid = assembly.make_grid(ca.repmat(X0, 1, N + 1), U, Z, p, playout, T, N)
+        grid = assembly.make_grid(ca.repmat(X0, 1, N + 1), U, Z, p, playout, T, N,
+                                  stage.symbolic)
         sim = _forward(integrator, N)
         Xs, Q = sim(X0, U, Z[:, :N], grid.PS[:, :N], grid.t[:, :N], ca.repmat(T, 1, N))
         X = ca.horzcat(X0, Xs)
         grid.X = X
     else:
         X = ca.horzcat(*[layout.take(w, "x", k) for k in range(N + 1)])
-        grid = assembly.make_grid(X, U, Z, p, playout, T, N)
-        step = integrator.map(N)
+        grid = assembly.make_grid(X, U, Z, p, playout, T, N, stage.symbolic)
+        step = over_grid(integrator, N, stage.symbolic)
         Xnext, Q, _ = step(X[:, :N], U, Z[:, :N], grid.PS[:, :N], grid.t[:, :N],
                            ca.repmat(T, 1, N))
     rows = assembly.Rows(N)

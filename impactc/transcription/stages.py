@@ -107,3 +107,20 @@ def horizon_expr(problem: Problem, p: Any, layout: ParameterLayout, w: Any,
         return p[int(layout.index[h.parameter][0, 0])]
     assert T_index is not None
     return w[T_index]
+
+
+def over_grid(function: ca.Function, n: int, symbolic: Any) -> Any:
+    """``function`` evaluated n times side by side: one loop in generated code (CasADi's map).
+
+    The functions of an FMU are called n times right in the caller's graph instead: CasADi 3.8
+    gets the derivatives of FMU calls wrong once they sit inside a mapped or wrapping Function
+    (a gap constraint's Jacobian came out 0.71 where finite differences give 1)."""
+    if n == 1:
+        return function
+    if symbolic is ca.SX:
+        return function.map(n)
+
+    def calls(*args: Any) -> list[Any]:
+        results = [function.call([a[:, k] for a in args]) for k in range(n)]
+        return [ca.horzcat(*[r[i] for r in results]) for i in range(function.n_out())]
+    return calls
