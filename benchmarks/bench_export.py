@@ -19,6 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent
 HERE = Path(__file__).resolve().parent
 PROBLEMS = ("motor", "cart_pendulum")
 STEPS = 300
+REPEAT = 5
 
 
 def sh(command: list[str], cwd: Path) -> str:
@@ -37,8 +38,11 @@ def build(problem: str, qpsol: str, out: Path) -> dict:
         "-lm"], out)
     timing = {}
     for mode in ("", "ftz"):
-        words = sh([str(exe), str(STEPS), mode], out).split()
-        timing[mode or "plain"] = dict(zip(words[::2], map(float, words[1::2]), strict=True))
+        runs = []
+        for _ in range(REPEAT):  # a shared machine is noisy: the best of a few runs
+            words = sh([str(exe), str(STEPS), mode], out).split()
+            runs.append(dict(zip(words[::2], map(float, words[1::2]), strict=True)))
+        timing[mode or "plain"] = min(runs, key=lambda r: r["median_us"])
     return {"problem": problem, "qpsol": qpsol, "build_s": build_time, "code_bytes": code,
             **timing}
 
@@ -70,7 +74,10 @@ def main() -> None:
              f"Machine: {platform.machine()}, {platform.processor() or platform.platform()}, "
              f"Python {platform.python_version()}. Date: {datetime.date.today()}.", "",
              f"Exported C solver, warm-started closed loop of {STEPS} steps (the plant is the "
-             "model; the first, cold step is left out), -O2.", "",
+             "model; the first, cold step is left out), -O2; each number is the best median of "
+             f"{REPEAT} runs (this shared 2-core machine varies by up to 30% from run to run). "
+             "IMPACT's export is built as IMPACT ships it (its 'standard' mode, -O1); 'FTZ' runs "
+             "with denormals flushed to zero by the processor.", "",
              "| tool | problem | qpsol | median µs/step | max µs/step | median with FTZ | "
              "mean iterations | build s | C code bytes |", "|---|---|---|---|---|---|---|---|---|"]
     for r in ours:
@@ -87,6 +94,15 @@ def main() -> None:
                          f"{r['max_us']:.1f} | {r.get('ftz_median_us', float('nan')):.1f} | "
                          f"{r['mean_iterations']:.2f} | {r['build_s']:.1f} | "
                          f"{r['code_bytes']:,d} |")
+    lines += ["", "Denormal numbers: a warm-started active-set solve lets multipliers and states "
+              "decay from step to step; once denormal they slow every operation on them. "
+              "impactc's export flushes hot-start values below 1e-150 to zero (in C and in the "
+              "Python path alike), so its FTZ column equals its plain one; IMPACT's export is "
+              "slowed by the difference between its two columns.",
+              "", "The exported solver loops one generated sqpmethod iteration per call (that is "
+              "how it knows its status and iterations); the motor, small, is generated as one "
+              "expanded graph, the cart pendulum with its stage functions mapped (generated once, "
+              "called in a loop)."]
     text = "\n".join(lines) + "\n"
     (HERE / "RESULTS.md").write_text(text)
     print(text)

@@ -81,9 +81,12 @@ def main() -> None:
                     f"-Wl,-rpath,{casadi_dir}", "-lm"], check=True, capture_output=True)
     result = {"problem": problem, "build_s": build_s, "code_bytes": code}
     for mode in ("", "ftz"):
-        out = subprocess.run([str(exe), str(build_dir), str(steps), mode], check=True,
-                             capture_output=True, text=True).stdout.split()
-        values = dict(zip(out[::2], map(float, out[1::2]), strict=True))
+        runs = []
+        for _ in range(5):  # the best of a few runs, as for impactc's export
+            out = subprocess.run([str(exe), str(build_dir), str(steps), mode], check=True,
+                                 capture_output=True, text=True).stdout.split()
+            runs.append(dict(zip(out[::2], map(float, out[1::2]), strict=True)))
+        values = min(runs, key=lambda r: r["median_us"])
         if mode:
             result["ftz_median_us"] = values["median_us"]
         else:
