@@ -34,7 +34,8 @@ def build(problem: str, qpsol: str, out: Path) -> dict:
     code = sum((out / f).stat().st_size for f in (f"{problem}.c", f"{problem}_casadi.c"))
     exe = out / "timing"
     sh(["cc", "-O2", "-std=c99", f"-DPREFIX={problem}", f'-DHEADER="{problem}.h"', f"-I{out}",
-        "-o", str(exe), str(HERE / "closed_loop_timing.c"), str(out / f"lib{problem}.a"),
+        f"-I{HERE}", "-o", str(exe), str(HERE / "closed_loop_timing.c"),
+        str(out / f"lib{problem}.a"),
         "-lm"], out)
     timing = {}
     for mode in ("", "ftz"):

@@ -76,7 +76,7 @@ def main() -> None:
     casadi_dir = Path(cs.__file__).parent
     macro = "-DMOTOR" if problem == "motor" else "-DCART_PENDULUM"
     subprocess.run(["cc", "-O2", "-std=c99", macro, f'-DHEADER="{problem}.h"', f"-I{build_dir}",
-                    "-o", str(exe), str(HERE / "impact_timing.c"), f"-L{build_dir}",
+                    f"-I{HERE}", "-o", str(exe), str(HERE / "impact_timing.c"), f"-L{build_dir}",
                     f"-l{problem}", f"-Wl,-rpath,{build_dir}", f"-L{casadi_dir}",
                     f"-Wl,-rpath,{casadi_dir}", "-lm"], check=True, capture_output=True)
     result = {"problem": problem, "build_s": build_s, "code_bytes": code}

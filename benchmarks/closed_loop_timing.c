@@ -11,21 +11,12 @@
 #endif
 
 #include HEADER
+#include "timing.h"
 
 #define CAT(a, b) a##_##b
 #define XCAT(a, b) CAT(a, b)
 #define API(f) XCAT(PREFIX, f)
 
-static double now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-static int compare(const void* a, const void* b) {
-  double x = *(const double*)a, y = *(const double*)b;
-  return (x > y) - (x < y);
-}
 
 int main(int argc, char** argv) {
   int steps = argc > 1 ? atoi(argv[1]) : 200, step, i, failures = 0, iterations = 0;

@@ -11,6 +11,7 @@
 #endif
 
 #include HEADER
+#include "timing.h"
 
 #ifdef MOTOR
 #define NX 2
@@ -48,16 +49,6 @@ static void rk4(double* x, double u, double h) {
   for (i = 0; i < NX; ++i) x[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
 }
 
-static double now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-static int compare(const void* a, const void* b) {
-  double x = *(const double*)a, y = *(const double*)b;
-  return (x > y) - (x < y);
-}
 
 static int quiet(const char* s) { (void)s; return 0; }
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -27,11 +28,21 @@ def plot_solution(nlp: Nlp, result: SolveResult, path: str | Path) -> None:
             ax.step(t, np.append(values, values[-1]), where="post", color="tab:orange")
         else:
             ax.plot(t, values, marker=".", color="tab:blue" if kind == "state" else "tab:green")
-        unit = f" [{variable.unit}]" if variable.unit else ""
-        ax.set_ylabel(f"{variable.name}{unit}")
+        ax.set_ylabel(axis_label(variable))
         ax.grid(True, alpha=0.3)
+    save(fig, axes, f"{nlp.problem.name}: {result.status}, objective {result.objective:.6g}",
+         path)
+
+
+def axis_label(variable: Any) -> str:
+    return f"{variable.name} [{variable.unit}]" if variable.unit else variable.name
+
+
+def save(fig: Any, axes: Any, title: str, path: str | Path) -> None:
+    """Time on the last axis, the title, and the PNG."""
+    import matplotlib.pyplot as plt
     axes[-1, 0].set_xlabel("t [s]")
-    fig.suptitle(f"{nlp.problem.name}: {result.status}, objective {result.objective:.6g}")
+    fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -277,6 +277,7 @@ def plot_simulation(nlp: Nlp, result: SimulationResult, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from impactc.plot import axis_label, save
     model = nlp.problem.model
     panels = len(model.states) + len(model.controls)
     fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(8, 1.9 * panels + 0.6),
@@ -288,16 +289,12 @@ def plot_simulation(nlp: Nlp, result: SimulationResult, path: str) -> None:
         for name, values in result.references.items():
             if values.shape[1] == model.nx:
                 ax.step(t[:-1], values[:, i], where="post", linestyle="--", label=f"{name}[{i}]")
-        ax.set_ylabel(f"{v.name} [{v.unit}]" if v.unit else v.name)
+        ax.set_ylabel(axis_label(v))
         ax.legend(loc="best", fontsize="small")
         ax.grid(True, alpha=0.3)
     for j, v in enumerate(model.controls):
         ax = axes[len(model.states) + j, 0]
         ax.step(t[:-1], result.U[j], where="post", color="tab:orange")
-        ax.set_ylabel(f"{v.name} [{v.unit}]" if v.unit else v.name)
+        ax.set_ylabel(axis_label(v))
         ax.grid(True, alpha=0.3)
-    axes[-1, 0].set_xlabel("t [s]")
-    fig.suptitle(f"{nlp.problem.name}: closed loop")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, axes, f"{nlp.problem.name}: closed loop", path)
