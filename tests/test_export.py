@@ -252,3 +252,22 @@ def test_build_command_prints_files_time_memory(tmp_path: Path) -> None:
         assert fragment in out
     manifest = (tmp_path / "m" / "manifest.json").read_text()
     assert '"self_contained": true' in manifest and '"source_sha256"' in manifest
+
+
+def test_registry_codegen_flags_are_what_casadi_generates(tmp_path: Path) -> None:
+    """For each QP solver inside sqpmethod: does CasADi's generated C compile on its own?"""
+    import casadi as ca
+
+    from impactc.solvers import QPSOLS
+    x = ca.SX.sym("x", 2)
+    problem = {"x": x, "f": ca.sumsqr(x - 1), "g": x[0] + x[1]}
+    for name, info in QPSOLS.items():
+        solver = ca.nlpsol(f"s_{name}", "sqpmethod", problem, {
+            "qpsol": name, "qpsol_options": info.options, "print_header": False,
+            "print_iteration": False, "print_time": False})
+        generator = ca.CodeGenerator(f"{name}.c", {"verbose": False})
+        generator.add(solver)
+        generator.generate(str(tmp_path) + "/")
+        compiled = subprocess.run(["cc", "-std=c99", "-c", f"{name}.c", "-o", f"{name}.o"],
+                                  cwd=tmp_path, capture_output=True, text=True)
+        assert (compiled.returncode == 0) == info.codegen, (name, compiled.stderr[:300])
