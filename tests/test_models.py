@@ -163,12 +163,18 @@ def make_fmu(directory: Path) -> Path:
         os.chdir(cwd)
 
 
-def test_fmu_model(tmp_path: Path) -> None:
+def fmu_model_file(tmp_path: Path, first_state: str = "theta") -> Path:
+    """A model file over the FMU of make_fmu."""
     fmu = make_fmu(tmp_path)
     model = tmp_path / "m.yaml"
-    model.write_text("differential_states: [{name: theta}, {name: omega}]\n"
+    model.write_text(f"differential_states: [{{name: {first_state}}}, {{name: omega}}]\n"
                      "controls: [{name: v}]\n"
                      f"equations: {{external: {{type: fmu, file_name: {fmu.name}}}}}\n")
+    return model
+
+
+def test_fmu_model(tmp_path: Path) -> None:
+    model = fmu_model_file(tmp_path)
     problem = load_problem(problem_around(tmp_path, model))
     assert problem.model.external == "fmu" and not problem.model.self_contained
     out = ode_function(problem)([1.0, 2.0], [0.5], [])[0]
@@ -176,11 +182,7 @@ def test_fmu_model(tmp_path: Path) -> None:
 
 
 def test_fmu_with_other_state_names_is_refused(tmp_path: Path) -> None:
-    fmu = make_fmu(tmp_path)
-    model = tmp_path / "m.yaml"
-    model.write_text("differential_states: [{name: angle}, {name: omega}]\n"
-                     "controls: [{name: v}]\n"
-                     f"equations: {{external: {{type: fmu, file_name: {fmu.name}}}}}\n")
+    model = fmu_model_file(tmp_path, first_state="angle")
     result = check_one(str(problem_around(tmp_path, model)))
     assert not result.ok and "the FMU's differential_states are [theta, omega]" in \
         result.diagnostics[0].message
@@ -233,11 +235,7 @@ def test_impact_furuta_model_loads_unchanged(tmp_path: Path) -> None:
 
 
 def test_an_fmu_model_is_refused_for_export(tmp_path: Path) -> None:
-    fmu = make_fmu(tmp_path)
-    model = tmp_path / "m.yaml"
-    model.write_text("differential_states: [{name: theta}, {name: omega}]\n"
-                     "controls: [{name: v}]\n"
-                     f"equations: {{external: {{type: fmu, file_name: {fmu.name}}}}}\n")
+    model = fmu_model_file(tmp_path)
     path = problem_around(tmp_path, model).read_text().replace("name: ipopt",
                                                                "name: sqpmethod")
     problem = tmp_path / "fmu_problem.yaml"
