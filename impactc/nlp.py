@@ -44,13 +44,10 @@ class Nlp:
     T_index: int = -1
     # collocation points' states per interval: (N, nx, d), or empty
     xc_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0), dtype=int))
-    # (first row, last row + 1, what it is) for every block of g, for messages
-    g_blocks: tuple[tuple[int, int, str], ...] = ()
     g_equality: tuple[bool, ...] = ()  # which rows of g are equalities (fatrop needs it)
     # the model over one interval, (x0, u, z0, ps, t0, T) -> (xf, qf, zf): a plant for closed loops
     simulator: Any = None
     stage_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=int))
-    stage_sizes: dict[str, list[int]] = field(default_factory=dict)  # nx, nu, ng per stage
 
     @property
     def N(self) -> int:
@@ -107,10 +104,3 @@ class Nlp:
             "trajectories": ca.Function("trajectories", [w, p], [self.X, self.U, self.Z, self.T],
                                         ["w", "p"], ["X", "U", "Z", "T"]),
         }
-
-    def to_json(self) -> dict[str, Any]:
-        """A readable summary of the layout, for --dump-ir."""
-        return {"name": self.problem.name, "method": self.method.__dict__, "nw": self.nw,
-                "ng": self.ng, "np": int(self.p.shape[0]),
-                "parameters": {k: v.tolist() for k, v in self.p_index.items()},
-                "g_blocks": [list(b) for b in self.g_blocks], "stage_sizes": self.stage_sizes}

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
 
 from impactc.nlp import Nlp
 from impactc.problem import Method, Problem
@@ -22,7 +21,3 @@ def transcribe(problem: Problem, method: Method | None = None) -> Nlp:
     chosen = method or problem.method
     return METHODS[chosen.type](problem, chosen)
 
-
-def with_method(problem: Problem, **changes: object) -> Method:
-    """The problem's method with some fields changed (None leaves a field as it is)."""
-    return replace(problem.method, **{k: v for k, v in changes.items() if v is not None})

@@ -99,16 +99,15 @@ class Rows:
     """Constraint rows grouped by stage, and simple bounds on w."""
 
     N: int
-    stages: list[list[tuple[Any, Any, Any, str, bool]]] = field(default_factory=list)
+    stages: list[list[tuple[Any, Any, Any, bool]]] = field(default_factory=list)
     bounds: list[tuple[np.ndarray, Any, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.stages = [[] for _ in range(self.N + 1)]
 
-    def add(self, k: int, expr: Any, lower: Any, upper: Any, what: str,
-            equality: bool) -> None:
+    def add(self, k: int, expr: Any, lower: Any, upper: Any, equality: bool) -> None:
         if expr.shape[0]:
-            self.stages[k].append((expr, lower, upper, what, equality))
+            self.stages[k].append((expr, lower, upper, equality))
 
 
 def start(problem: Problem, method: Method, declare: Any) -> tuple[Layout, Any, Any,
@@ -131,10 +130,6 @@ def make_grid(X: Any, U: Any, Z: Any, p: Any, playout: ParameterLayout, T: Any, 
               symbolic: Any = ca.SX) -> Grid:
     t = T * ca.DM(np.arange(N + 1).reshape(1, -1) / N)
     return Grid(X, U, Z, stage_parameters(p, playout), t, T, symbolic)
-
-
-def where(c: Constraint) -> str:
-    return f"constraint '{c.text}' (line {c.position.line})"
 
 
 def constraint_grid_points(c: Constraint, N: int) -> list[int]:
@@ -160,7 +155,7 @@ def add_constraints(problem: Problem, stage: Stage, grid: Grid, layout: Layout,
             if direct is not None:
                 rows.bounds.append((direct, lower[:, j], upper[:, j]))
             else:
-                rows.add(k, expr[:, j], lower[:, j], upper[:, j], where(c), c.equality)
+                rows.add(k, expr[:, j], lower[:, j], upper[:, j], c.equality)
 
 
 def _bound_targets(c: Constraint, stage: Stage, layout: Layout,
@@ -243,16 +238,13 @@ def initial_guess(problem: Problem, layout: Layout, method: Method) -> np.ndarra
 def finish(problem: Problem, method: Method, layout: Layout, w: Any, p: Any,
            playout: ParameterLayout, grid: Grid, rows: Rows, f: Any,
            simulator: ca.Function) -> Nlp:
-    g, lbg, ubg, blocks, equality = [], [], [], [], []
-    offset = 0
+    g, lbg, ubg, equality = [], [], [], []
     for stage_rows in rows.stages:
-        for expr, lower, upper, what, is_equality in stage_rows:
+        for expr, lower, upper, is_equality in stage_rows:
             equality += [is_equality] * int(expr.shape[0])
             g.append(expr)
             lbg.append(lower)
             ubg.append(upper)
-            blocks.append((offset, offset + int(expr.shape[0]), what))
-            offset += int(expr.shape[0])
     lbw = ca.MX(ca.DM.ones(layout.size) * -np.inf)
     ubw = ca.MX(ca.DM.ones(layout.size) * np.inf)
     for idx, lower, upper in rows.bounds:
@@ -263,14 +255,13 @@ def finish(problem: Problem, method: Method, layout: Layout, w: Any, p: Any,
         i = int(layout.index("T", 0)[0])
         lbw[i] = problem.horizon.min
         ubw[i] = problem.horizon.max
-    stage_sizes = {"ng": [sum(int(r[0].shape[0]) for r in s) for s in rows.stages]}
     indices = _grid_indices(problem, layout, method.N)
     empty = ca.MX(0, 1)
     return Nlp(problem=problem, method=method, w=w, p=p, f=f, g=ca.vertcat(empty, *g),
                lbg=ca.vertcat(empty, *lbg), ubg=ca.vertcat(empty, *ubg), lbw=lbw, ubw=ubw,
                w0=initial_guess(problem, layout, method), X=grid.X, U=grid.U, Z=grid.Z,
                T=grid.T, p_index=playout.index, p_default=playout.default,
-               g_blocks=tuple(blocks), g_equality=tuple(equality), stage_sizes=stage_sizes,
+               g_equality=tuple(equality),
                simulator=simulator, stage_index=playout.stage_index, **indices)
 
 

@@ -50,13 +50,11 @@ def direct_collocation(problem: Problem, method: Method) -> Nlp:
     n_res = (model.nx + model.nz) * d
     for k in range(N):
         rows.add(k, ca.vertcat(X[:, k + 1] - x_end[:, k], residual[:, k]),
-                 ca.DM.zeros(model.nx + n_res), ca.DM.zeros(model.nx + n_res),
-                 f"collocation equations of interval {k}", True)
+                 ca.DM.zeros(model.nx + n_res), ca.DM.zeros(model.nx + n_res), True)
     if model.nz:
         (alg,) = grid.evaluate(stage.function("alg", [model.alg]), list(range(N + 1)))
         for k in range(N + 1):
-            rows.add(k, alg[:, k], ca.DM.zeros(model.nz), ca.DM.zeros(model.nz),
-                     f"algebraic equations at grid point {k}", True)
+            rows.add(k, alg[:, k], ca.DM.zeros(model.nz), ca.DM.zeros(model.nz), True)
     assembly.add_constraints(problem, stage, grid, layout, rows)
     f = assembly.objective(problem, stage, grid, Q)
     # the plant for closed loops: the same collocation polynomial, as an integrator

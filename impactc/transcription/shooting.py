@@ -63,7 +63,7 @@ def transcribe_shooting(problem: Problem, method: Method, single: bool) -> Nlp:
     for k in range(N):
         if not single:
             rows.add(k, X[:, k + 1] - Xnext[:, k], ca.DM.zeros(model.nx),
-                     ca.DM.zeros(model.nx), f"dynamics of interval {k}", True)
+                     ca.DM.zeros(model.nx), True)
     _algebraic_rows(stage, grid, rows)
     assembly.add_constraints(problem, stage, grid, layout, rows)
     f = assembly.objective(problem, stage, grid, Q)
@@ -86,8 +86,7 @@ def _algebraic_rows(stage: Stage, grid: assembly.Grid, rows: assembly.Rows) -> N
     (alg,) = grid.evaluate(stage.function("alg", [stage.problem.model.alg]),
                            list(range(grid.N + 1)))
     for k in range(grid.N + 1):
-        rows.add(k, alg[:, k], ca.DM.zeros(stage.nz), ca.DM.zeros(stage.nz),
-                 f"algebraic equations at grid point {k}", True)
+        rows.add(k, alg[:, k], ca.DM.zeros(stage.nz), ca.DM.zeros(stage.nz), True)
 
 
 def multiple_shooting(problem: Problem, method: Method) -> Nlp:
