@@ -15,7 +15,8 @@ from typing import Any
 import click
 
 from impactc import __version__
-from impactc.diagnostics import ProblemError, SolverError
+from impactc.errors import ProblemError, UsageError
+from impactc.registries import INTEGRATORS, METHODS
 
 EXIT_INPUT, EXIT_SOLVER, EXIT_INTERNAL = 1, 3, 70
 
@@ -31,9 +32,8 @@ def _guarded(command: Callable[..., int | None]) -> Callable[..., None]:
             for diagnostic in err.diagnostics:
                 click.echo(str(diagnostic), err=True)
             code = EXIT_INPUT
-        except SolverError as err:
-            click.echo(f"impactc: solver failed: {err}", err=True)
-            code = EXIT_SOLVER
+        except UsageError as err:
+            raise click.UsageError(str(err)) from None
         except (click.exceptions.Exit, click.ClickException, KeyboardInterrupt):
             raise
         except Exception as err:  # an impactc bug: short line, details only on request
@@ -63,7 +63,7 @@ def main() -> None:
 @main.command()
 def schema() -> None:
     """Print the JSON Schema of the problem format."""
-    from impactc.schema import schema_text
+    from impactc.frontend.schema import schema_text
     click.echo(schema_text(), nl=False)
 
 
@@ -74,7 +74,7 @@ def schema() -> None:
 @_guarded
 def check(files: tuple[str, ...], as_json: bool, dump: bool) -> int:
     """Check problem files: one summary line per valid file, every error of an invalid one."""
-    from impactc.checking import check_files
+    from impactc.pipeline import check_files
     results = check_files(files)
     if as_json:
         click.echo(json.dumps([r.to_json() for r in results], indent=2))
@@ -96,11 +96,10 @@ def _problem_options(command: Callable[..., Any]) -> Callable[..., Any]:
                      help="Override a parameter; VALUE is JSON (--set x_s=[-3,0])."),
         click.option("--solver", help="Override the solver (sqpmethod, ipopt, clarabel, ...)."),
         click.option("--qpsol", help="Override the QP solver of sqpmethod."),
-        click.option("--method", type=click.Choice(["multiple_shooting", "single_shooting",
-                                                    "direct_collocation"])),
+        click.option("--method", type=click.Choice(list(METHODS))),
         click.option("--N", "N", type=click.IntRange(min=1),
                      help="Override the number of intervals."),
-        click.option("--integrator", type=click.Choice(["rk4", "euler", "collocation"])),
+        click.option("--integrator", type=click.Choice(list(INTEGRATORS))),
     ]
     for option in reversed(options):
         command = option(command)
@@ -109,13 +108,14 @@ def _problem_options(command: Callable[..., Any]) -> Callable[..., Any]:
 
 def _compile(file: str, sets: tuple[str, ...], solver: str | None, qpsol: str | None,
              method: str | None, N: int | None, integrator: str | None) -> Any:
-    from impactc.overrides import OverrideError, Overrides
+    """The problem's Nlp, its warnings printed first (on stderr, before any result)."""
+    from impactc.frontend.overrides import Overrides
     from impactc.pipeline import compile_nlp
-    try:
-        overrides = Overrides(Overrides.parse_sets(sets), solver, qpsol, method, N, integrator)
-        return compile_nlp(file, overrides)
-    except OverrideError as err:
-        raise click.UsageError(str(err)) from None
+    overrides = Overrides(Overrides.parse_sets(sets), solver, qpsol, method, N, integrator)
+    nlp = compile_nlp(file, overrides)
+    for warning in nlp.problem.warnings:
+        click.echo(str(warning), err=True)
+    return nlp
 
 
 @main.command()
@@ -126,16 +126,16 @@ def _compile(file: str, sets: tuple[str, ...], solver: str | None, qpsol: str | 
 @_guarded
 def solve(file: str, as_json: bool, plot: str | None, **problem: Any) -> int:
     """Solve the problem once in Python and report the solution."""
-    from impactc.solve import Solver
+    from impactc.pipeline import solve as solve_once
     nlp = _compile(file, **problem)
-    result = Solver(nlp).solve()
+    result = solve_once(nlp)
     if as_json:
         click.echo(json.dumps(result.to_json(nlp)))
     else:
-        from impactc.report import text_report
+        from impactc.solve.report import text_report
         click.echo(text_report(nlp, result))
     if plot:
-        from impactc.plot import plot_solution
+        from impactc.solve.plot import plot_solution
         plot_solution(nlp, result, plot)
         if not as_json:
             click.echo(f"plot written to {plot}")
@@ -156,12 +156,12 @@ def build(file: str, output: str | None, no_compile: bool, **problem: Any) -> in
     """Export the problem as a self-contained C library folder, compiled and smoke-run."""
     from pathlib import Path
 
-    from impactc.build import build as build_folder
-    from impactc.toolchain import BuildError
+    from impactc.errors import BuildError
+    from impactc.pipeline import export
     nlp = _compile(file, **problem)
     target = Path(output) if output else Path("build") / nlp.problem.name
     try:
-        report = build_folder(nlp, target, Path(file).name, compile_and_run=not no_compile)
+        report = export(nlp, target, Path(file).name, compile_and_run=not no_compile)
     except BuildError as err:
         click.echo(f"impactc: build failed: {err}", err=True)
         return EXIT_INTERNAL
@@ -210,27 +210,21 @@ def simulate(file: str, duration: float | None, steps: int | None, plant: str | 
              csv_path: str | None, plot: str | None, **problem: Any) -> int:
     """Run the problem's MPC in closed loop against a plant."""
     import sys
-    from pathlib import Path
 
-    from impactc import simulation as sim
+    from impactc import pipeline
+    from impactc.simulate import closed_loop as sim
     nlp = _compile(file, **problem)
     if not nlp.problem.x_current:
         raise click.UsageError("the problem has no x_current parameter (an 'at: t0' "
                                "constraint x == parameter): it cannot take a measured state")
-    dt = sim.sample_time(nlp)
+    dt = nlp.problem.sample_time
     count = steps or (int(round(duration / dt)) if duration else nlp.N)
-    p = nlp.p_default.copy()
-    controller = sim.CompiledController(Path(compiled), nlp, p) if compiled else \
-        sim.CasadiController(nlp, p)
-    plant_step = sim.file_plant(plant, nlp, dt) if plant else sim.model_plant(nlp, dt)
-    events = sim.load_schedule(schedule) if schedule else []
     dist = _disturbance(disturbance, nlp.problem.model.nu)
     if sys.stderr.isatty() and count > 50:
         with click.progressbar(length=count, label="simulating", file=sys.stderr) as bar:
-            result = sim.simulate(nlp, count, controller, plant_step, p, events, dist,
-                                  progress=bar.update)
+            result = pipeline.simulate(nlp, count, plant, schedule, dist, compiled, bar.update)
     else:
-        result = sim.simulate(nlp, count, controller, plant_step, p, events, dist)
+        result = pipeline.simulate(nlp, count, plant, schedule, dist, compiled)
     if csv_path:
         sim.write_csv(nlp, result, csv_path)
     if plot:

@@ -1,4 +1,6 @@
-"""One diagnostics type for every stage: a position in a file and a message."""
+"""One diagnostics type for every stage: a position in a file and a message.
+
+The errors that carry them, and the Collector that gathers them, are in impactc.errors."""
 
 from __future__ import annotations
 
@@ -33,50 +35,6 @@ class Diagnostic:
         p = self.position
         return {"file": p.file, "line": p.line, "col": p.col,
                 "severity": self.severity, "message": self.message}
-
-
-class ImpactcError(Exception):
-    """Root of impactc's errors."""
-
-
-class ProblemError(ImpactcError):
-    """The user's input has one or more problems; carries all of them."""
-
-    def __init__(self, diagnostics: Iterable[Diagnostic]):
-        self.diagnostics = sorted(diagnostics, key=lambda d: d.position)
-        super().__init__("\n".join(str(d) for d in self.diagnostics))
-
-
-class SolverError(ImpactcError):
-    """A solver ran but did not succeed."""
-
-
-class Collector:
-    """Gathers diagnostics so that independent errors are reported together."""
-
-    def __init__(self) -> None:
-        self.items: list[Diagnostic] = []
-
-    def error(self, position: Position, message: str) -> None:
-        self.items.append(Diagnostic(position, message))
-
-    def warning(self, position: Position, message: str) -> None:
-        self.items.append(Diagnostic(position, message, "warning"))
-
-    def extend(self, diagnostics: Iterable[Diagnostic]) -> None:
-        self.items.extend(diagnostics)
-
-    @property
-    def errors(self) -> list[Diagnostic]:
-        return [d for d in self.items if d.severity == "error"]
-
-    @property
-    def warnings(self) -> list[Diagnostic]:
-        return [d for d in self.items if d.severity == "warning"]
-
-    def raise_if_errors(self) -> None:
-        if self.errors:
-            raise ProblemError(self.errors)
 
 
 def did_you_mean(word: str, choices: Iterable[str]) -> str:

@@ -42,7 +42,7 @@ GENERABLE = {"motor": {}, "pendulum": {}, "cart_pendulum": {},
 
 
 def nlp_of(name: str):
-    from impactc.overrides import Overrides
+    from impactc.frontend.overrides import Overrides
     from impactc.pipeline import compile_nlp
     return compile_nlp(ROOT / "problems" / f"{name}.yaml", Overrides(**GENERABLE[name]))
 
@@ -52,7 +52,7 @@ def exported(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """Every generable example, built (compiled, hello worlds run) once per test session."""
     import shutil
 
-    from impactc.build import build
+    from impactc.export.build import build
     if shutil.which("cc") is None:
         pytest.skip("no C compiler")
     root = tmp_path_factory.mktemp("exported")

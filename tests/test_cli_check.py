@@ -85,14 +85,36 @@ def test_shadowing_a_builtin_name_warns(tmp_path: Path) -> None:
 def test_an_internal_error_is_one_short_line_and_exit_70(monkeypatch) -> None:
     from click.testing import CliRunner
 
-    import impactc.checking
+    import impactc.pipeline
     from impactc.cli import main
 
     def broken(files):
         raise RuntimeError("simulated bug")
-    monkeypatch.setattr(impactc.checking, "check_files", broken)
+    monkeypatch.setattr(impactc.pipeline, "check_files", broken)
     monkeypatch.delenv("IMPACTC_DEBUG", raising=False)
     result = CliRunner().invoke(main, ["check", "problems/motor.yaml"])
     assert result.exit_code == 70
     assert "impactc: internal error: RuntimeError: simulated bug" in result.output
     assert "Traceback" not in result.output
+
+
+def test_warnings_reach_the_user_from_every_command(tmp_path: Path) -> None:
+    text = (ROOT / "problems" / "motor.yaml").read_text().replace(
+        "type: multiple_shooting         # single_shooting | direct_collocation",
+        "type: direct_collocation").replace("max_iter: 20", "max_iter: 50")
+    problem = tmp_path / "motor.yaml"
+    problem.write_text(text)
+    for command in (["check"], ["solve"], ["build", "--no-compile", "-o", str(tmp_path / "b")]):
+        result = run_cli(*command, str(problem))
+        assert result.returncode == 0, result.stderr
+        assert "warning: direct_collocation has no integrator; 'integrator' is ignored" in \
+            result.stderr, command
+        first_line = result.stderr.splitlines()[0]
+        assert "warning:" in first_line  # printed before anything else
+
+
+def test_a_refused_export_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "out" / "min_time"
+    result = run_cli("build", "problems/min_time.yaml", "-o", str(out))
+    assert result.returncode == 1 and "cannot be exported" in result.stderr
+    assert not (tmp_path / "out").exists()

@@ -13,13 +13,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from impactc.build import build
-from impactc.closed_loop import closed_loop
-from impactc.solve import Solver
+from impactc.export.build import build
+from impactc.simulate.closed_loop import closed_loop
+from impactc.solve.solver import Solver
 
 from conftest import GENERABLE, ROOT, nlp_of, run_cli
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
 
 C_TESTS = ROOT / "tests" / "c"
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror"]
@@ -258,7 +259,7 @@ def test_registry_codegen_flags_are_what_casadi_generates(tmp_path: Path) -> Non
     """For each QP solver inside sqpmethod: does CasADi's generated C compile on its own?"""
     import casadi as ca
 
-    from impactc.solvers import QPSOLS
+    from impactc.registries import QPSOLS
     x = ca.SX.sym("x", 2)
     problem = {"x": x, "f": ca.sumsqr(x - 1), "g": x[0] + x[1]}
     for name, info in QPSOLS.items():

@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from impactc.expressions import FUNCTIONS, ExprError, parse_expression, parse_relation
+from impactc.frontend.expressions import FUNCTIONS, ExprError, parse_expression, parse_relation
 
 a, b = ca.SX.sym("a"), ca.SX.sym("b")
 v, w = ca.SX.sym("v", 3), ca.SX.sym("w", 3)

@@ -14,6 +14,8 @@ from conftest import require_tool
 
 STEPS = 100
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def mex_folders(exported: dict[str, Path]) -> dict[str, Path]:

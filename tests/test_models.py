@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from impactc.checking import check_one
+from impactc.frontend.checking import check_one
 from impactc.pipeline import load_problem
 
 from conftest import ROOT, impact_models, run_cli
@@ -248,7 +248,7 @@ def test_an_fmu_model_is_refused_for_export(tmp_path: Path) -> None:
 
 def test_an_fmu_model_solves_to_the_optimum_of_the_same_equations_inline(tmp_path: Path) -> None:
     from impactc.pipeline import compile_nlp
-    from impactc.solve import Solver
+    from impactc.solve.solver import Solver
     fmu = make_fmu(tmp_path)
     declarations = "differential_states: [{name: theta}, {name: omega}]\ncontrols: [{name: v}]\n"
     models = {"fmu": f"equations: {{external: {{type: fmu, file_name: {fmu.name}}}}}\n",

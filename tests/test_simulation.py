@@ -11,18 +11,17 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from impactc.build import build
+from impactc.export.build import build
 from impactc.pipeline import compile_nlp
-from impactc.simulation import (
+from impactc.simulate.closed_loop import (
     CasadiController,
     CompiledController,
     Event,
     file_plant,
     model_plant,
-    sample_time,
     simulate,
 )
-from impactc.solve import Solver
+from impactc.solve.solver import Solver
 
 from conftest import ROOT, run_cli
 
@@ -73,9 +72,10 @@ def casadi_motor_mpc(x_meas: np.ndarray, x_s: np.ndarray) -> float:
     return float(opti.solve().value(U[0]))
 
 
+@pytest.mark.slow
 def test_nominal_closed_loop_matches_a_loop_written_in_casadi() -> None:
     nlp = compile_nlp(MOTOR)
-    dt, steps = sample_time(nlp), 25
+    dt, steps = nlp.problem.sample_time, 25
     p = nlp.p_default.copy()
     result = simulate(nlp, steps, CasadiController(nlp, p), model_plant(nlp, dt), p)
     x, X, U = np.zeros(2), [np.zeros(2)], []
@@ -90,7 +90,7 @@ def test_nominal_closed_loop_matches_a_loop_written_in_casadi() -> None:
 
 def test_schedule_and_disturbance() -> None:
     nlp = compile_nlp(MOTOR)
-    dt, p = sample_time(nlp), nlp.p_default.copy()
+    dt, p = nlp.problem.sample_time, nlp.p_default.copy()
     events = [Event(10 * dt, {"x_s": [-1, 0]})]
     result = simulate(nlp, 30, CasadiController(nlp, p), model_plant(nlp, dt), p, events,
                       (np.array([0.5]), 20 * dt))
@@ -103,11 +103,12 @@ def test_schedule_and_disturbance() -> None:
     np.testing.assert_allclose(result.X[:, -1], x, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 def test_compiled_controller_gives_the_casadi_trajectory(tmp_path: Path) -> None:
     nlp = compile_nlp(MOTOR)
     folder = build(nlp, tmp_path / "motor", "motor.yaml").directory
-    dt, steps = sample_time(nlp), 60
+    dt, steps = nlp.problem.sample_time, 60
     events = [Event(20 * dt, {"x_s": [-1, 0]})]
     runs = []
     for controller in (CasadiController(nlp, nlp.p_default.copy()),
@@ -124,7 +125,7 @@ def test_another_model_file_as_plant(tmp_path: Path) -> None:
                      "controls: [{name: v}]\nconstants: {inline: {b: 184}}\n"
                      "equations: {inline: {ode: {theta: omega, omega: -12.5*omega + b*v}}}\n")
     nlp = compile_nlp(MOTOR)
-    dt, p = sample_time(nlp), nlp.p_default.copy()
+    dt, p = nlp.problem.sample_time, nlp.p_default.copy()
     result = simulate(nlp, 20, CasadiController(nlp, p), file_plant(str(plant), nlp, dt), p)
     x = np.zeros(2)
     for k in range(20):

@@ -7,6 +7,7 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import pytest
 from lxml import etree
 
 from conftest import ROOT, require_tool
@@ -15,6 +16,8 @@ HARNESS = ROOT / "tests" / "c" / "simulink"
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror"]
 SANITIZE = ["-g", "-O1", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
             "-fno-sanitize-recover=undefined"]
+
+pytestmark = pytest.mark.slow
 
 
 def test_sfunctions_in_a_closed_loop_under_sanitizers(exported: dict[str, Path],

@@ -10,12 +10,12 @@ import pytest
 import reference_ocp as ref
 from test_transcription import motor, pendulum, tracking
 
-from impactc.diagnostics import ProblemError
-from impactc.overrides import Overrides
+from impactc.errors import ProblemError
+from impactc.frontend.overrides import Overrides
+from impactc.frontend.problem import SolverConfig
 from impactc.pipeline import compile_nlp
-from impactc.problem import SolverConfig
-from impactc.solve import Solver
-from impactc.solvers import QPSOLS, SOLVERS
+from impactc.registries import QPSOLS, SOLVERS
+from impactc.solve.solver import Solver
 
 from conftest import ROOT, run_cli
 

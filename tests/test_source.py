@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from impactc.diagnostics import ProblemError
-from impactc.source import load_source, load_text
+from impactc.errors import ProblemError
+from impactc.frontend.source import load_source, load_text
 
 
 def test_positions_of_keys_values_and_items() -> None:

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import reference_ocp as ref
 
-from impactc.overrides import Overrides
+from impactc.frontend.overrides import Overrides
+from impactc.frontend.problem import SolverConfig
 from impactc.pipeline import compile_nlp
-from impactc.problem import SolverConfig
-from impactc.solve import Solver
+from impactc.solve.solver import Solver
 
 from conftest import ROOT
 

@@ -14,9 +14,9 @@ from typing import Any
 import jsonschema
 import pytest
 
-from impactc.checking import check_one
-from impactc.schema import schema
-from impactc.source import load_source
+from impactc.frontend.checking import check_one
+from impactc.frontend.schema import schema
+from impactc.frontend.source import load_source
 
 from conftest import PROBLEMS, ROOT, run_cli
 

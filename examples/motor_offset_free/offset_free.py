@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from impactc.pipeline import compile_nlp
-from impactc.simulation import CasadiController, sample_time
+from impactc.simulate.closed_loop import CasadiController
 
 ROOT = Path(__file__).resolve().parents[2]
 PROBLEM = ROOT / "problems" / "motor.yaml"
@@ -102,7 +102,7 @@ class Run:
 
 def run(offset_free: bool, duration: float = DURATION) -> Run:
     nlp = compile_nlp(PROBLEM)
-    dt = sample_time(nlp)
+    dt = nlp.problem.sample_time
     A, B = discrete_model(nlp)
     controller = CasadiController(nlp, nlp.p_default.copy())
     kf = KalmanFilter(A, B)

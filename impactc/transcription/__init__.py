@@ -4,20 +4,22 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from impactc.nlp import Nlp
-from impactc.problem import Method, Problem
+from impactc.frontend.problem import Method, Problem
+from impactc.registries import METHODS
 from impactc.transcription.collocation import direct_collocation
+from impactc.transcription.nlp import Nlp
 from impactc.transcription.shooting import multiple_shooting, single_shooting
 
-METHODS: dict[str, Callable[[Problem, Method], Nlp]] = {
+# the implementation of every method in the registry
+TRANSCRIBERS: dict[str, Callable[[Problem, Method], Nlp]] = {
     "multiple_shooting": multiple_shooting,
     "single_shooting": single_shooting,
     "direct_collocation": direct_collocation,
 }
+assert set(TRANSCRIBERS) == set(METHODS), "every registered method needs a transcriber"
 
 
 def transcribe(problem: Problem, method: Method | None = None) -> Nlp:
     """The NLP of ``problem`` by its own method, or by ``method`` when given (--method, --N)."""
     chosen = method or problem.method
-    return METHODS[chosen.type](problem, chosen)
-
+    return TRANSCRIBERS[chosen.type](problem, chosen)

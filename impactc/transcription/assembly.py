@@ -13,8 +13,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from impactc.nlp import Nlp
-from impactc.problem import Constraint, Method, Problem
+from impactc.frontend.problem import Constraint, Method, Problem
+from impactc.transcription.nlp import Nlp
 from impactc.transcription.stages import (
     ParameterLayout,
     Stage,
@@ -256,13 +256,15 @@ def finish(problem: Problem, method: Method, layout: Layout, w: Any, p: Any,
         lbw[i] = problem.horizon.min
         ubw[i] = problem.horizon.max
     indices = _grid_indices(problem, layout, method.N)
+    guess_X, guess_U, guess_Z = guess_trajectories(problem, method.N)
     empty = ca.MX(0, 1)
     return Nlp(problem=problem, method=method, w=w, p=p, f=f, g=ca.vertcat(empty, *g),
                lbg=ca.vertcat(empty, *lbg), ubg=ca.vertcat(empty, *ubg), lbw=lbw, ubw=ubw,
                w0=initial_guess(problem, layout, method), X=grid.X, U=grid.U, Z=grid.Z,
                T=grid.T, p_index=playout.index, p_default=playout.default,
                g_equality=tuple(equality),
-               simulator=simulator, stage_index=playout.stage_index, **indices)
+               simulator=simulator, stage_index=playout.stage_index, guess_X=guess_X,
+               guess_U=guess_U, guess_Z=guess_Z, **indices)
 
 
 def _grid_indices(problem: Problem, layout: Layout, N: int) -> dict[str, Any]:

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import casadi as ca
 
-from impactc.nlp import Nlp
-from impactc.problem import Method, Problem
+from impactc.frontend.problem import Method, Problem
 from impactc.transcription import assembly, integrators
 from impactc.transcription.integrators import collocation_equations
+from impactc.transcription.nlp import Nlp
 from impactc.transcription.stages import Stage, make_stage, over_grid
 
 

@@ -11,9 +11,9 @@ from typing import Any
 
 import casadi as ca
 
-from impactc.nlp import Nlp
-from impactc.problem import Method, Problem
+from impactc.frontend.problem import Method, Problem
 from impactc.transcription import assembly, integrators
+from impactc.transcription.nlp import Nlp
 from impactc.transcription.stages import Stage, make_stage, over_grid
 
 

@@ -13,7 +13,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from impactc.problem import Problem
+from impactc.frontend.problem import Problem
 
 
 @dataclass(frozen=True)

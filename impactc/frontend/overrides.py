@@ -12,12 +12,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from impactc.diagnostics import did_you_mean
-from impactc.source import Source
-from impactc.validation import ValidatedInput
-
-
-class OverrideError(ValueError):
-    """A malformed or unknown override: a usage error."""
+from impactc.errors import UsageError
+from impactc.frontend.source import Source
+from impactc.frontend.validation import ValidatedInput
 
 
 @dataclass(frozen=True)
@@ -35,11 +32,11 @@ class Overrides:
         for item in sets:
             name, sep, text = item.partition("=")
             if not sep or not name:
-                raise OverrideError(f"--set takes NAME=VALUE, got '{item}'")
+                raise UsageError(f"--set takes NAME=VALUE, got '{item}'")
             try:
                 values[name.strip()] = json.loads(text)
             except json.JSONDecodeError as err:
-                raise OverrideError(f"--set {name}: VALUE must be JSON (a number or a list), "
+                raise UsageError(f"--set {name}: VALUE must be JSON (a number or a list), "
                                     f"got '{text}' ({err.msg})") from None
         return values
 
@@ -80,7 +77,7 @@ def apply_parameters(validated: ValidatedInput, values: dict[str, Any]) -> Valid
             model_params[name]["value"] = value
         else:
             known = list(problem_params) + list(model_params)
-            raise OverrideError(f"--set: unknown parameter '{name}'{did_you_mean(name, known)}"
+            raise UsageError(f"--set: unknown parameter '{name}'{did_you_mean(name, known)}"
                                 f"; parameters: {', '.join(known) or 'none'}")
     source = Source(validated.source.file, data, validated.source.nodes)
     if validated.model_where.source is validated.source:

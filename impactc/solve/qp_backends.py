@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 from scipy import sparse
 
-from impactc.nlp import Nlp
+from impactc.transcription.nlp import Nlp
 
 
 def _csc(matrix: ca.DM) -> sparse.csc_matrix:

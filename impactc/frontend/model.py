@@ -7,94 +7,16 @@ symbols and expressions. All independent errors are collected, each with its pos
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import casadi as ca
 
-from impactc.diagnostics import Collector, Position, did_you_mean
-from impactc.expressions import ExprError, parse_expression, shape_of
-from impactc.external_models import build_external, symbolic_type
-from impactc.source import JsonPath, Source
-
-
-@dataclass(frozen=True)
-class Variable:
-    name: str
-    unit: str = ""
-    description: str = ""
-
-
-@dataclass(frozen=True)
-class ModelParameter:
-    name: str
-    value: Any
-    unit: str = ""
-    description: str = ""
-    path: JsonPath = ()
-
-
-@dataclass(frozen=True)
-class Model:
-    """A model: stacked symbols x, z, u and the expressions of its equations."""
-
-    states: tuple[Variable, ...]
-    algebraic: tuple[Variable, ...]
-    controls: tuple[Variable, ...]
-    outputs: tuple[Variable, ...]
-    x: Any
-    z: Any
-    u: Any
-    ode: Any
-    alg: Any
-    output_exprs: Mapping[str, Any]
-    constants: Mapping[str, Any]
-    parameters: tuple[ModelParameter, ...]
-    # where each ODE right-hand side / algebraic equation was written (for messages)
-    ode_positions: tuple[Position, ...] = ()
-    alg_positions: tuple[Position, ...] = ()
-    external: str = ""  # "", "casadi_serialized" or "fmu"
-    external_file: str = ""
-    symbolic: Any = field(default=ca.SX)
-
-    @property
-    def nx(self) -> int:
-        return len(self.states)
-
-    @property
-    def nz(self) -> int:
-        return len(self.algebraic)
-
-    @property
-    def nu(self) -> int:
-        return len(self.controls)
-
-    @property
-    def self_contained(self) -> bool:
-        """An FMU needs its binary at run time: its C code can never stand alone."""
-        return self.external != "fmu"
-
-
-@dataclass(frozen=True)
-class ModelSource:
-    """Where the model's data was written: its own file, or a part of the problem file."""
-
-    source: Source
-    prefix: JsonPath
-
-    def pos(self, *path: str | int):
-        return self.source.pos(self.prefix + path)
-
-    def key_pos(self, *path: str | int):
-        return self.source.key_pos(self.prefix + path)
-
-    def char_pos(self, path: JsonPath, offset: int):
-        return self.source.char_pos(self.prefix + path, offset)
-
-    @property
-    def directory(self) -> Path:
-        return self.source.directory
+from impactc.diagnostics import did_you_mean
+from impactc.errors import Collector
+from impactc.frontend.expressions import ExprError, parse_expression, shape_of
+from impactc.frontend.external_models import build_external, symbolic_type
+from impactc.frontend.problem import Model, ModelParameter, Variable
+from impactc.frontend.source import JsonPath, ModelSource
 
 
 def _variables(data: dict, key: str) -> tuple[Variable, ...]:

@@ -2,13 +2,72 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
-from impactc.diagnostics import Position
-from impactc.model import Model
+from impactc.diagnostics import Diagnostic, Position
+from impactc.frontend.source import JsonPath
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    unit: str = ""
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class ModelParameter:
+    name: str
+    value: Any
+    unit: str = ""
+    description: str = ""
+    path: JsonPath = ()
+
+
+@dataclass(frozen=True)
+class Model:
+    """A model: stacked symbols x, z, u and the expressions of its equations."""
+
+    states: tuple[Variable, ...]
+    algebraic: tuple[Variable, ...]
+    controls: tuple[Variable, ...]
+    outputs: tuple[Variable, ...]
+    x: Any
+    z: Any
+    u: Any
+    ode: Any
+    alg: Any
+    output_exprs: Mapping[str, Any]
+    constants: Mapping[str, Any]
+    parameters: tuple[ModelParameter, ...]
+    # where each ODE right-hand side / algebraic equation was written (for messages)
+    ode_positions: tuple[Position, ...] = ()
+    alg_positions: tuple[Position, ...] = ()
+    external: str = ""  # "", "casadi_serialized" or "fmu"
+    external_file: str = ""
+    symbolic: Any = field(default=ca.SX)
+
+    @property
+    def nx(self) -> int:
+        return len(self.states)
+
+    @property
+    def nz(self) -> int:
+        return len(self.algebraic)
+
+    @property
+    def nu(self) -> int:
+        return len(self.controls)
+
+    @property
+    def self_contained(self) -> bool:
+        """An FMU needs its binary at run time: its C code can never stand alone."""
+        return self.external != "fmu"
 
 
 @dataclass(frozen=True)
@@ -110,9 +169,25 @@ class Problem:
     T: Any
     x_current: str = ""  # the parameter an 'at: t0' constraint equates with x
     source_hash: str = ""
+    warnings: tuple[Diagnostic, ...] = ()  # printed by the command line before any result
 
     def parameter(self, name: str) -> Parameter:
         return next(p for p in self.parameters if p.name == name)
+
+    @property
+    def nominal_T(self) -> float:
+        """The horizon length the problem file gives: fixed, the free T's guess, or the default
+        value of the horizon parameter."""
+        h = self.horizon
+        if h.kind == "fixed":
+            return h.value
+        if h.kind == "parameter":
+            return float(self.parameter(h.parameter).values[0, 0])
+        return h.guess
+
+    @property
+    def sample_time(self) -> float:
+        return self.nominal_T / self.method.N
 
     @property
     def np(self) -> int:

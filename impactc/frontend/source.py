@@ -16,7 +16,8 @@ from typing import Any
 
 import yaml
 
-from impactc.diagnostics import Diagnostic, Position, ProblemError
+from impactc.diagnostics import Diagnostic, Position
+from impactc.errors import ProblemError
 
 JsonPath = tuple[str | int, ...]
 
@@ -188,3 +189,24 @@ def _convert_scalar(node: yaml.ScalarNode, position: Position, errors: list[Diag
         return float(value)
     _check_tag(node, _CORE + "str", position, errors)
     return None
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """Where the model's data was written: its own file, or a part of the problem file."""
+
+    source: Source
+    prefix: JsonPath
+
+    def pos(self, *path: str | int):
+        return self.source.pos(self.prefix + path)
+
+    def key_pos(self, *path: str | int):
+        return self.source.key_pos(self.prefix + path)
+
+    def char_pos(self, path: JsonPath, offset: int):
+        return self.source.char_pos(self.prefix + path, offset)
+
+    @property
+    def directory(self) -> Path:
+        return self.source.directory

@@ -10,7 +10,7 @@ from __future__ import annotations
 import casadi as ca
 
 from impactc.diagnostics import Diagnostic, Position
-from impactc.problem import Problem
+from impactc.frontend.problem import Problem
 
 
 def nonlinear_terms(problem: Problem) -> list[Diagnostic]:

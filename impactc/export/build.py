@@ -10,9 +10,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from impactc import casadi_codegen, toolchain
-from impactc.nlp import Nlp
-from impactc.render import manifest, render_targets, view
+from impactc.export import codegen, toolchain
+from impactc.export.render import manifest, render_targets, view
+from impactc.registries import TARGETS
+from impactc.transcription.nlp import Nlp
 
 
 @dataclass
@@ -22,7 +23,6 @@ class BuildReport:
     generate_time: float = 0.0
     compile_time: float = 0.0
     static_memory: int = 0  # bytes of one controller's struct
-    self_contained: bool = True
     hello_world: dict[str, str] = field(default_factory=dict)
 
     def summary(self) -> str:
@@ -33,12 +33,12 @@ class BuildReport:
                      + (f", compiled in {self.compile_time:.2f} s" if self.compile_time else
                         " (not compiled: --no-compile)"))
         lines.append(f"static memory of one controller: {self.static_memory:,d} bytes")
-        lines.append("self-contained: yes (a C compiler and libm only)" if self.self_contained
-                     else "self-contained: NO")
+        lines.append("self-contained: yes (a C compiler and libm only)")
         return "\n".join(lines)
 
 
 def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True) -> BuildReport:
+    codegen.exportable(nlp)  # refuse before anything is written
     output = output.resolve()
     output.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
@@ -55,10 +55,9 @@ def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True
 def _build_into(nlp: Nlp, directory: Path, source_name: str,
                 compile_and_run: bool) -> BuildReport:
     start = time.perf_counter()
-    code = casadi_codegen.generate(nlp, directory)
+    code = codegen.generate(nlp, directory)
     view_ = view(nlp, code, source_name)
-    targets = [t for t in ("c", "python", "simulink", "matlab")
-               if t == "c" or t in nlp.problem.export]
+    targets = [t for t in TARGETS if t == "c" or t in nlp.problem.export]
     render_targets(view_, targets, directory)
     (directory / "manifest.json").write_text(
         json.dumps(manifest(nlp, code, view_), indent=2, sort_keys=True) + "\n")
@@ -67,12 +66,22 @@ def _build_into(nlp: Nlp, directory: Path, source_name: str,
         start = time.perf_counter()
         toolchain.make(directory)
         report.compile_time = time.perf_counter() - start
-        report.hello_world = toolchain.run_hello_worlds(directory, nlp.problem.name,
-                                                        "python" in targets)
+        for target in targets:
+            for step in TARGETS[target].after_compile:
+                language, output_text = AFTER_COMPILE[step](directory, nlp.problem.name)
+                report.hello_world[language] = output_text
         report.static_memory = toolchain.sizeof_struct(directory, nlp.problem.name)
     report.files = {p.name: p.stat().st_size for p in sorted(directory.iterdir())
                     if p.is_file() and p.suffix != ".o"}
     return report
+
+
+# the steps a target runs once the folder is compiled: (folder, name) -> (label, output)
+AFTER_COMPILE = {
+    "hello_world_c": lambda directory, name: ("c", toolchain.run_hello_world_c(directory, name)),
+    "hello_world_python": lambda directory, name: (
+        "python", toolchain.run_hello_world_python(directory, name)),
+}
 
 
 def _replace(staging: Path, output: Path) -> None:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from impactc.nlp import Nlp
-from impactc.solve import SolveResult
+from impactc.solve.solver import SolveResult
+from impactc.transcription.nlp import Nlp
 
 
 def _label(name: str, unit: str) -> str:

@@ -15,7 +15,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from impactc.problem import Method, Problem
+from impactc.frontend.problem import Method, Problem
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,10 @@ class Nlp:
     # the model over one interval, (x0, u, z0, ps, t0, T) -> (xf, qf, zf): a plant for closed loops
     simulator: Any = None
     stage_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=int))
+    # the problem file's initial guess on the grid: (nx, N+1), (nu, N), (nz, N+1)
+    guess_X: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    guess_U: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    guess_Z: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def N(self) -> int:
@@ -65,14 +69,16 @@ class Nlp:
         """The default parameter vector with ``values`` (name -> array-like) applied."""
         p = self.p_default.copy()
         for name, value in (values or {}).items():
-            index = self.p_index[name]
-            array = np.asarray(value, dtype=float)
-            copies, size = index.shape
-            if array.size == size:
-                p[index] = np.tile(array.reshape(-1, order="F"), (copies, 1))
-            else:
-                p[index] = array.reshape(copies, size)
+            self.set_parameter(p, name, value)
         return p
+
+    def set_parameter(self, p: np.ndarray, name: str, value: Any) -> None:
+        """Write one parameter into p: a value of its shape fills every grid copy."""
+        index = self.p_index[name]
+        array = np.asarray(value, dtype=float).reshape(-1, order="F")
+        copies, size = index.shape
+        p[index] = np.tile(array, (copies, 1)) if array.size == size else \
+            array.reshape(copies, size)
 
     def pack(self, X: np.ndarray | None = None, U: np.ndarray | None = None,
              Z: np.ndarray | None = None, T: float | None = None,

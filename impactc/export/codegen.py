@@ -11,10 +11,11 @@ from pathlib import Path
 
 import casadi as ca
 
-from impactc.diagnostics import Diagnostic, Position, ProblemError
-from impactc.nlp import Nlp
-from impactc.solve import expand_for_export, step_function
-from impactc.solvers import QPSOLS, solver_options
+from impactc.diagnostics import Diagnostic, Position
+from impactc.errors import ProblemError
+from impactc.export.sqpmethod import expand_for_export, step_function
+from impactc.registries import QPSOLS, solver_options
+from impactc.transcription.nlp import Nlp
 
 ROLES = ("step", "bounds", "trajectories", "simulate", "objective")
 

@@ -9,7 +9,8 @@ from typing import Any
 
 import casadi as ca
 
-from impactc.diagnostics import Collector
+from impactc.errors import Collector
+from impactc.frontend.problem import Model, Variable
 
 INPUTS = ("x", "u", "z", "p")
 OUTPUTS = ("ode", "alg", "y")
@@ -51,8 +52,6 @@ def symbolic_type(external: dict | None, directory: Path) -> Any:
 
 def build_external(external: dict, where: Any, common: dict, parameters: Mapping[str, Any],
                    outputs: tuple, errors: Collector) -> Any:
-    from impactc.model import Model, Variable
-
     path = ("equations", "external", "file_name")
     try:
         function, fmu_names = load_external(external, where.directory)

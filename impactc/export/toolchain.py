@@ -8,14 +8,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from impactc.diagnostics import ImpactcError
-
-
-class BuildError(ImpactcError):
-    def __init__(self, command: list[str], returncode: int, output: str):
-        self.command, self.returncode, self.output = command, returncode, output
-        tail = "\n".join(output.strip().splitlines()[-30:])
-        super().__init__(f"'{' '.join(command)}' failed with exit code {returncode}:\n{tail}")
+from impactc.errors import BuildError
 
 
 def run(command: list[str], cwd: Path, timeout: float = 1200,
@@ -36,11 +29,12 @@ def make(directory: Path, jobs: int = 2) -> str:
     return run(["make", f"-j{jobs}"], directory)
 
 
-def run_hello_worlds(directory: Path, name: str, python: bool) -> dict[str, str]:
-    outputs = {"c": run([str(directory / f"hello_world_{name}")], directory)}
-    if python:
-        outputs["python"] = run([sys.executable, f"hello_world_{name}.py"], directory)
-    return outputs
+def run_hello_world_c(directory: Path, name: str) -> str:
+    return run([str(directory / f"hello_world_{name}")], directory)
+
+
+def run_hello_world_python(directory: Path, name: str) -> str:
+    return run([sys.executable, f"hello_world_{name}.py"], directory)
 
 
 def sizeof_struct(directory: Path, name: str) -> int:

@@ -13,22 +13,30 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from impactc.diagnostics import Collector, did_you_mean
-from impactc.expressions import ExprError, Relation, parse_expression, parse_relation, shape_of
-from impactc.model import Model, ModelSource, build_model, declared_names, model_parameters
-from impactc.problem import (
+from impactc.diagnostics import did_you_mean
+from impactc.errors import Collector
+from impactc.frontend.expressions import (
+    ExprError,
+    Relation,
+    parse_expression,
+    parse_relation,
+    shape_of,
+)
+from impactc.frontend.model import build_model, declared_names, model_parameters
+from impactc.frontend.problem import (
     Constraint,
     Guess,
     Horizon,
     Method,
+    Model,
     Parameter,
     Problem,
     SolverConfig,
     Term,
 )
-from impactc.solvers import DEFAULT_QPSOL, QPSOLS, SOLVERS
-from impactc.source import JsonPath, Source
-from impactc.validation import ValidatedInput
+from impactc.frontend.source import JsonPath, ModelSource, Source
+from impactc.frontend.validation import ValidatedInput
+from impactc.registries import DEFAULT_QPSOL, DEFAULT_TARGETS, QPSOLS, SOLVERS
 
 C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if "
@@ -36,7 +44,6 @@ C_KEYWORDS = frozenset(
     "union unsigned void volatile while _Bool _Complex _Imaginary".split())
 BUILTINS = {"x": "the stacked differential states", "u": "the stacked controls",
             "z": "the stacked algebraic states", "t": "time", "T": "the horizon length"}
-EXPORTS = ("c", "python", "simulink", "matlab")
 
 
 def build_problem(validated: ValidatedInput) -> Problem:
@@ -65,17 +72,10 @@ def build_problem(validated: ValidatedInput) -> Problem:
         objective=_objective(src, data, scope, errors),
         constraints=_constraints(src, data, scope, model, horizon, T, errors),
         method=method, solver=_solver(src, data, errors),
-        export=tuple(data.get("export", EXPORTS)), t=t, T=T,
-        source_hash=_hash(validated))
+        export=tuple(data.get("export", DEFAULT_TARGETS)), t=t, T=T,
+        source_hash=_hash(validated), warnings=tuple(errors.warnings))
     errors.raise_if_errors()
     return _with_x_current(problem)
-
-
-def warnings_of(validated: ValidatedInput) -> list:
-    """Warnings only (shadowed built-in names), for `impactc check`."""
-    errors = Collector()
-    _warn_shadowing(validated.model_where, declared_names(validated.model_data), errors)
-    return errors.warnings
 
 
 def _hash(validated: ValidatedInput) -> str:
@@ -86,7 +86,7 @@ def _hash(validated: ValidatedInput) -> str:
 
 
 def _symbolic(validated: ValidatedInput) -> Any:
-    from impactc.external_models import symbolic_type
+    from impactc.frontend.external_models import symbolic_type
     external = (validated.model_data.get("equations") or {}).get("external")
     return symbolic_type(external, validated.model_where.directory)
 

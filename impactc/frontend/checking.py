@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-from impactc.diagnostics import Diagnostic, ProblemError
-from impactc.problem import Problem
-from impactc.semantics import build_problem, warnings_of
-from impactc.source import load_source
-from impactc.validation import validate
+from impactc.diagnostics import Diagnostic
+from impactc.errors import ProblemError
+from impactc.frontend.problem import Problem
+from impactc.frontend.semantics import build_problem
+from impactc.frontend.source import load_source
+from impactc.frontend.validation import validate
 
 
 @dataclass
@@ -40,13 +40,8 @@ class CheckResult:
 def check_one(path: str) -> CheckResult:
     result = CheckResult(path)
     try:
-        validated = validate(load_source(path))
-        result.diagnostics.extend(warnings_of(validated))
-        result.problem = build_problem(validated)
+        result.problem = build_problem(validate(load_source(path)))
+        result.diagnostics.extend(result.problem.warnings)
     except ProblemError as err:
         result.diagnostics.extend(err.diagnostics)
     return result
-
-
-def check_files(paths: Iterable[str]) -> list[CheckResult]:
-    return [check_one(p) for p in paths]

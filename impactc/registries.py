@@ -1,4 +1,10 @@
-"""The solver registry: what each solver accepts, its defaults, and whether it exports to C."""
+"""The vocabularies of impactc, one registry each: methods, integrators, solvers, QP solvers,
+export targets and the C API's pools.
+
+Plain data at the bottom of the package: the front end checks names against them, the command
+line offers their names as choices, the transcription, the solvers and the exporter map the
+same names to their implementations, and a test checks that the JSON Schema's enums agree.
+"""
 
 from __future__ import annotations
 
@@ -95,6 +101,77 @@ def solver_options(config: Any, nlp: Any) -> dict[str, Any]:
     return options
 
 
-def qp_backends() -> dict[str, Any]:
-    from impactc.qp_backends import ClarabelBackend, PiqpBackend
-    return {"clarabel": ClarabelBackend, "piqp": PiqpBackend}
+@dataclass(frozen=True)
+class MethodInfo:
+    name: str
+    uses: tuple[str, ...]  # the method keys besides type and N that it reads
+    description: str
+
+
+METHODS: dict[str, MethodInfo] = {
+    "multiple_shooting": MethodInfo("multiple_shooting", ("integrator", "steps", "degree",
+                                                          "scheme"),
+                                    "x_k, z_k, u_k per stage; gaps x_{k+1} - F(x_k, u_k) = 0"),
+    "single_shooting": MethodInfo("single_shooting", ("integrator", "steps", "degree", "scheme"),
+                                  "x_0, z_k, u_k; the states follow by integration"),
+    "direct_collocation": MethodInfo("direct_collocation", ("degree", "scheme"),
+                                     "also the states at the collocation points"),
+}
+
+INTEGRATORS: dict[str, str] = {
+    "rk4": "the classic Runge-Kutta method of order 4",
+    "euler": "explicit Euler",
+    "collocation": "an implicit collocation step solved by Newton (needed for algebraic states)",
+}
+
+COLLOCATION_SCHEMES = ("radau", "legendre")
+
+
+@dataclass(frozen=True)
+class TargetInfo:
+    name: str
+    templates: tuple[tuple[str, str], ...]  # (template, output file); {name}, {class_name}
+    extras: tuple[str, ...] = ()  # files written by code rather than a template
+    after_compile: tuple[str, ...] = ()  # steps run once the folder is compiled
+
+
+TARGETS: dict[str, TargetInfo] = {
+    "c": TargetInfo("c", (("c/api.h.j2", "{name}.h"), ("c/api.c.j2", "{name}.c"),
+                          ("c/hello_world.c.j2", "hello_world_{name}.c"),
+                          ("c/Makefile.j2", "Makefile"), ("c/CMakeLists.txt.j2", "CMakeLists.txt"),
+                          ("docs/README.md.j2", "README.md")),
+                    after_compile=("hello_world_c",)),
+    "python": TargetInfo("python", (("python/bindings.py.j2", "{name}.py"),
+                                    ("python/hello_world.py.j2", "hello_world_{name}.py")),
+                         after_compile=("hello_world_python",)),
+    "simulink": TargetInfo("simulink", (
+        ("simulink/mpc_sfunction.c.j2", "{name}_sfunction.c"),
+        ("simulink/plant_sfunction.c.j2", "{name}_plant_sfunction.c"),
+        ("simulink/cost_sfunction.c.j2", "{name}_cost_sfunction.c"),
+        ("simulink/build_sfunction.m.j2", "build_{name}_sfunction.m")), extras=("slx",)),
+    "matlab": TargetInfo("matlab", (("matlab/mex.c.j2", "{name}_mex.c"),
+                                    ("matlab/class.m.j2", "{class_name}.m"),
+                                    ("matlab/build_mex.m.j2", "build_{name}_mex.m"),
+                                    ("matlab/hello_world.m.j2", "hello_world_{name}.m"))),
+}
+DEFAULT_TARGETS = tuple(TARGETS)
+
+
+@dataclass(frozen=True)
+class PoolInfo:
+    name: str
+    writable: bool
+    description: str
+
+
+POOLS: dict[str, PoolInfo] = {p.name: p for p in (
+    PoolInfo("p", True, "all parameters; id picks one parameter by name"),
+    PoolInfo("x_current", True, "the measured state"),
+    PoolInfo("x_initial_guess", True, "the states' start for the next cold start"),
+    PoolInfo("u_initial_guess", True, "the controls' start for the next cold start"),
+    PoolInfo("z_initial_guess", True, "the algebraic states' start"),
+    PoolInfo("x_opt", False, "the states of the last solution"),
+    PoolInfo("u_opt", False, "the controls of the last solution"),
+    PoolInfo("z_opt", False, "the algebraic states of the last solution"),
+    PoolInfo("T", True, "the horizon length"),
+)}

@@ -1,9 +1,11 @@
-"""`impactc simulate`: the problem's MPC in closed loop against a plant.
+"""Closed loops: the problem's MPC against a plant, for `impactc simulate` and the tests.
 
-The plant is the problem's own model (or another model file with the same states and controls)
-integrated accurately (RK4 with many steps per sample); the controller is CasADi in Python or
-an exported folder's Python bindings. Parameters follow a schedule; an input disturbance can be
-added to the plant's input.
+The controller is impactc's Python solve (with the exported C API's start semantics: the first
+solve starts fresh, every later one hot-starts from the previous solution and its multipliers)
+or an exported folder's Python bindings. The plant is the problem's own model integrated
+accurately (RK4 with many steps per sample), another model file with the same states and
+controls, or the transcription's own integrator over T/N (what the C API's simulate does).
+Parameters follow a schedule; an input disturbance can be added to the plant's input.
 """
 
 from __future__ import annotations
@@ -19,12 +21,17 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from impactc.closed_loop import Controller
-from impactc.diagnostics import Diagnostic, Position, ProblemError
-from impactc.model import ModelSource, build_model
-from impactc.nlp import Nlp
-from impactc.schema import check_against_schema
-from impactc.source import load_source
+from impactc.diagnostics import Diagnostic, Position
+from impactc.errors import Collector, ProblemError
+from impactc.export.render import class_name
+from impactc.frontend.external_models import symbolic_type
+from impactc.frontend.model import build_model
+from impactc.frontend.schema import check_against_schema
+from impactc.frontend.source import ModelSource, load_source
+from impactc.solve.solver import Solver, SolveResult
+from impactc.transcription.integrators import collocation
+from impactc.transcription.nlp import Nlp
+from impactc.transcription.stages import make_stage
 
 PLANT_SUBSTEPS = 20
 
@@ -73,10 +80,12 @@ def load_schedule(path: str) -> list[Event]:
     return sorted(result, key=lambda e: e.t)
 
 
-def model_plant(nlp: Nlp, sample_time: float,
-                substeps: int = PLANT_SUBSTEPS) -> Callable[[np.ndarray, np.ndarray, np.ndarray],
-                                                            np.ndarray]:
-    """The problem's model over one sample, by RK4 with many steps: (x, u, p) -> x_next."""
+# a plant: (x, u, p, T) -> the state one sample time later (T: the controller's horizon)
+Plant = Callable[[np.ndarray, np.ndarray, np.ndarray, float], np.ndarray]
+
+
+def model_plant(nlp: Nlp, sample_time: float, substeps: int = PLANT_SUBSTEPS) -> Plant:
+    """The problem's model over one sample, by RK4 with many steps."""
     problem = nlp.problem
     model = problem.model
     if model.nz:
@@ -84,7 +93,7 @@ def model_plant(nlp: Nlp, sample_time: float,
     ps = [ca.vec(p.symbol) for p in problem.parameters]
     f = ca.Function("f", [model.x, model.u, ca.vertcat(model.symbolic(0, 1), *ps),
                           problem.t, problem.T], [model.ode])
-    return _rk4_plant(f, sample_time, substeps, nlp, model.nx, model.nu)
+    return _rk4_plant(f, sample_time, substeps, nlp)
 
 
 def _rk4(f: ca.Function, dt: float, substeps: int, T: float) -> ca.Function:
@@ -102,37 +111,33 @@ def _rk4(f: ca.Function, dt: float, substeps: int, T: float) -> ca.Function:
     return ca.Function("plant", [x, u, ps], [xk])
 
 
-def _rk4_plant(f: ca.Function, dt: float, substeps: int, nlp: Nlp, nx: int, nu: int):
-    step = _rk4(f, dt, substeps, _horizon_value(nlp))
+def _rk4_plant(f: ca.Function, dt: float, substeps: int, nlp: Nlp) -> Plant:
+    step = _rk4(f, dt, substeps, nlp.problem.nominal_T)
     stage0 = nlp.stage_index[:, 0]
 
-    def plant(xv: np.ndarray, uv: np.ndarray, p: np.ndarray) -> np.ndarray:
+    def plant(xv: np.ndarray, uv: np.ndarray, p: np.ndarray, T: float) -> np.ndarray:
         return np.array(step(xv, uv, p[stage0] if stage0.size else np.zeros(0))).ravel()
     return plant
 
 
-def _dae_plant(nlp: Nlp, dt: float):
-    from impactc.transcription.integrators import collocation
-    from impactc.transcription.stages import make_stage
+def _dae_plant(nlp: Nlp, dt: float) -> Plant:
     integrator = collocation(make_stage(nlp.problem), 1, PLANT_SUBSTEPS, 3, "radau")
     stage0 = nlp.stage_index[:, 0]
     z0 = np.zeros(nlp.problem.model.nz)
 
-    def plant(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+    def plant(x: np.ndarray, u: np.ndarray, p: np.ndarray, T: float) -> np.ndarray:
         xf, _, _ = integrator(x, u, z0, p[stage0], 0.0, dt)
         return np.array(xf).ravel()
     return plant
 
 
-def file_plant(path: str, nlp: Nlp, sample_time: float):
+def file_plant(path: str, nlp: Nlp, sample_time: float) -> Plant:
     """Another model file as plant: same differential states and controls, its own equations
     (constants and default parameters)."""
     source = load_source(path)
     errors = check_against_schema(source, source.data, definition="model")
     if errors:
         raise ProblemError(errors)
-    from impactc.diagnostics import Collector
-    from impactc.external_models import symbolic_type
     collector = Collector()
     where = ModelSource(source, ())
     symbolic = symbolic_type((source.data.get("equations") or {}).get("external"),
@@ -154,39 +159,53 @@ def file_plant(path: str, nlp: Nlp, sample_time: float):
     f = ca.Function("f", [model.x, model.u, ca.vertcat(symbolic(0, 1), *params.values()), t, T],
                     [model.ode])
     step = _rk4(f, sample_time, PLANT_SUBSTEPS, 0.0)
-    return lambda xv, uv, p: np.array(step(xv, uv, default)).ravel()
+    return lambda xv, uv, p, T: np.array(step(xv, uv, default)).ravel()
 
 
-def _horizon_value(nlp: Nlp) -> float:
-    h = nlp.problem.horizon
-    if h.kind == "fixed":
-        return h.value
-    if h.kind == "parameter":
-        return float(nlp.problem.parameter(h.parameter).values[0, 0])
-    return h.guess
+def transcription_plant(nlp: Nlp) -> Plant:
+    """The model over one sample time T/N by the transcription's own integrator: what the
+    exported C API's simulate computes (T is the solution's horizon when it is free)."""
+    stage0 = nlp.stage_index[:, 0]
+    z0 = nlp.guess_Z[:, 0]
 
-
-def sample_time(nlp: Nlp) -> float:
-    return _horizon_value(nlp) / nlp.N
+    def plant(x: np.ndarray, u: np.ndarray, p: np.ndarray, T: float) -> np.ndarray:
+        ps0 = p[stage0] if stage0.size else np.zeros(0)
+        xf, _, _ = nlp.simulator(x, u, z0, ps0, 0.0, T)
+        return np.array(xf).ravel()
+    return plant
 
 
 class CasadiController:
-    """The MPC through impactc's Python solve."""
+    """The MPC through impactc's Python solve, started as the C API starts it."""
 
-    def __init__(self, nlp: Nlp, p: np.ndarray):
+    def __init__(self, nlp: Nlp, p: np.ndarray | None = None):
+        if not nlp.problem.x_current:
+            raise ValueError(f"problem '{nlp.problem.name}' has no x_current parameter")
         self.nlp = nlp
-        self.inner = Controller(nlp, p)
+        self.solver = Solver(nlp)
+        self.p = nlp.p_default.copy() if p is None else np.array(p, dtype=float)
+        self.last: SolveResult | None = None
 
     def set_parameter(self, name: str, value: Any) -> None:
-        index = self.nlp.p_index[name]
-        array = np.asarray(value, dtype=float).reshape(-1, order="F")
-        self.inner.p[index] = array.reshape(index.shape) if array.size == index.size else \
-            np.tile(array, (index.shape[0], 1))
+        self.nlp.set_parameter(self.p, name, value)
+
+    def solve(self, x: np.ndarray) -> SolveResult:
+        self.set_parameter(self.nlp.problem.x_current, x)
+        if self.last is None:
+            result = self.solver.solve(self.p)
+        else:
+            lam = (self.last.lam_w, self.last.lam_g) if self.last.lam_w is not None else None
+            result = self.solver.solve(self.p, w0=self.last.w, lam=lam)
+        self.last = result
+        return result
 
     def step(self, x: np.ndarray) -> tuple[np.ndarray, bool, float]:
-        self.inner.set_x_current(x)
-        result = self.inner.solve()
+        result = self.solve(x)
         return result.U[:, 0], result.success, result.t_wall
+
+    @property
+    def horizon(self) -> float:
+        return self.last.T if self.last is not None else self.nlp.problem.nominal_T
 
 
 class CompiledController:
@@ -204,8 +223,7 @@ class CompiledController:
         module = importlib.util.module_from_spec(spec)
         sys.modules[spec.name] = module
         spec.loader.exec_module(module)
-        class_name = "".join(part[:1].upper() + part[1:] for part in name.split("_") if part)
-        self.m = getattr(module, class_name)()
+        self.m = getattr(module, class_name(name))()
         self.m.set("p", p)
 
     def set_parameter(self, name: str, value: Any) -> None:
@@ -216,13 +234,17 @@ class CompiledController:
         status = self.m.solve()
         return self.m.get("u_opt", stage=0), status == 0, self.m.stats["solve_time"]
 
+    @property
+    def horizon(self) -> float:
+        return float(self.m.get("T")[0])
 
-def simulate(nlp: Nlp, steps: int, controller: Any, plant: Callable, p: np.ndarray,
+
+def simulate(nlp: Nlp, steps: int, controller: Any, plant: Plant, p: np.ndarray,
              schedule: list[Event] | None = None, disturbance: tuple[np.ndarray, float] | None
              = None, x0: np.ndarray | None = None,
              progress: Callable[[int], None] | None = None) -> SimulationResult:
     problem = nlp.problem
-    dt = sample_time(nlp)
+    dt = problem.sample_time
     x = np.asarray(x0 if x0 is not None else
                    problem.parameter(problem.x_current).values[0], dtype=float)
     p = p.copy()
@@ -238,7 +260,7 @@ def simulate(nlp: Nlp, steps: int, controller: Any, plant: Callable, p: np.ndarr
             for name, value in pending.pop(0).values.items():
                 controller.set_parameter(name, value)
                 current[name] = np.asarray(value, dtype=float)
-                p[nlp.p_index[name][0]] = current[name].reshape(-1, order="F")
+                nlp.set_parameter(p, name, current[name])
         u, ok, solve_time = controller.step(x)
         result.solve_times.append(solve_time)
         if not ok:
@@ -246,7 +268,7 @@ def simulate(nlp: Nlp, steps: int, controller: Any, plant: Callable, p: np.ndarr
         applied = np.array(u, dtype=float)
         if disturbance is not None and t >= disturbance[1] - 1e-12:
             applied = applied + disturbance[0]
-        x = plant(x, applied, p)
+        x = plant(x, applied, p, controller.horizon)
         X.append(x)
         U.append(np.array(u, dtype=float))
         for name in scheduled:
@@ -256,6 +278,13 @@ def simulate(nlp: Nlp, steps: int, controller: Any, plant: Callable, p: np.ndarr
     result.X, result.U = np.array(X).T, np.array(U).T
     result.references = {name: np.array(v) for name, v in refs.items()}
     return result
+
+
+def closed_loop(nlp: Nlp, x0: Any, steps: int, p: np.ndarray | None = None) -> SimulationResult:
+    """The Python MPC against the transcription's integrator: the loop the exported C API's
+    hello world runs, for comparing C with Python."""
+    p = nlp.p_default.copy() if p is None else p
+    return simulate(nlp, steps, CasadiController(nlp, p), transcription_plant(nlp), p, x0=x0)
 
 
 def write_csv(nlp: Nlp, result: SimulationResult, path: str) -> None:
@@ -277,7 +306,7 @@ def plot_simulation(nlp: Nlp, result: SimulationResult, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from impactc.plot import axis_label, save
+    from impactc.solve.plot import axis_label, save
     model = nlp.problem.model
     panels = len(model.states) + len(model.controls)
     fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(8, 1.9 * panels + 0.6),

@@ -5,10 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from impactc.diagnostics import Collector, Diagnostic, ProblemError
-from impactc.model import ModelSource
-from impactc.schema import check_against_schema
-from impactc.source import Source, load_source
+from impactc.diagnostics import Diagnostic
+from impactc.errors import Collector, ProblemError
+from impactc.frontend.schema import check_against_schema
+from impactc.frontend.source import ModelSource, Source, load_source
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from impactc.nlp import Nlp
-from impactc.solve import SolveResult
+from impactc.solve.solver import SolveResult
+from impactc.transcription.nlp import Nlp
 
 
 def plot_solution(nlp: Nlp, result: SolveResult, path: str | Path) -> None:

@@ -12,7 +12,7 @@ import jsonschema
 from jsonschema.exceptions import ValidationError, best_match
 
 from impactc.diagnostics import Diagnostic, did_you_mean
-from impactc.source import JsonPath, Source
+from impactc.frontend.source import JsonPath, Source
 
 SCHEMA_NAME = "impactc.schema.json"
 
@@ -23,7 +23,7 @@ def schema_text() -> str:
     if shipped.is_file():
         return shipped.read_text(encoding="utf-8")
     # An editable install runs from the checkout, where the schema lives at the top level.
-    return (Path(__file__).resolve().parent.parent / "schemas" / SCHEMA_NAME).read_text(
+    return (Path(__file__).resolve().parents[2] / "schemas" / SCHEMA_NAME).read_text(
         encoding="utf-8")
 
 

@@ -9,11 +9,14 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from impactc.diagnostics import Diagnostic, Position, ProblemError
-from impactc.nlp import Nlp
-from impactc.problem import SolverConfig
-from impactc.qp import nonlinear_terms
-from impactc.solvers import SOLVERS, qp_backends, solver_options
+from impactc.diagnostics import Diagnostic, Position
+from impactc.errors import ProblemError
+from impactc.export.sqpmethod import expand_for_export, step_function
+from impactc.frontend.problem import SolverConfig
+from impactc.registries import SOLVERS, solver_options
+from impactc.solve.qp import nonlinear_terms
+from impactc.solve.qp_backends import ClarabelBackend, PiqpBackend
+from impactc.transcription.nlp import Nlp
 
 
 @dataclass(frozen=True)
@@ -80,7 +83,7 @@ class Solver:
             return ca.nlpsol("solver", config.name, problem, {"expand": expand, **options})
         if backend == "conic":
             return ca.qpsol("solver", config.name, problem, {"expand": expand, **options})
-        return qp_backends()[backend](nlp, options)
+        return {"clarabel": ClarabelBackend, "piqp": PiqpBackend}[backend](nlp, options)
 
     def bounds(self, p: np.ndarray) -> list[np.ndarray]:
         return [np.array(b).ravel() for b in self._bounds(p)]
@@ -162,31 +165,3 @@ TINY = 1e-150  # hot-start values below this are zero: they would turn denormal
 def flush_tiny(values: np.ndarray) -> np.ndarray:
     values[np.abs(values) < TINY] = 0.0
     return values
-
-
-# Expanding the NLP into one SX graph makes the generated solver faster but unrolls the
-# horizon: worth it while the expanded problem is small.
-EXPAND_LIMIT = 10_000
-
-
-def expand_for_export(nlp: Nlp, options: dict[str, Any]) -> bool:
-    """The solver option 'expand' if given; else expand a small SX problem, keep a large one
-    mapped (each stage function generated once, called in a loop)."""
-    if nlp.problem.model.symbolic is not ca.SX:
-        return False
-    if "expand" in options:
-        return bool(options["expand"])
-    try:
-        size = ca.Function("nlp", [nlp.w, nlp.p], [nlp.f, nlp.g]).expand().n_instructions()
-    except RuntimeError:  # a rootfinder (implicit integrator) does not expand
-        return False
-    return size <= EXPAND_LIMIT
-
-
-def step_function(nlp: Nlp, options: dict[str, Any], expand: bool,
-                  name: str = "sqp_step") -> ca.Function:
-    """One sqpmethod iteration (it stops at once when the start point has converged)."""
-    problem = {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
-    step_options = {**options, "max_iter": 1, "calc_lam_p": False, "expand": expand}
-    return ca.nlpsol(name, "sqpmethod", problem, step_options)
-
