@@ -1,6 +1,7 @@
 """The command line: the only place that prints and chooses exit codes.
 
-Exit codes: 0 ok, 1 a problem in the user's input, 2 usage, 3 solver failure, 70 internal error.
+Exit codes: 0 ok, 1 a problem in the user's input, 2 usage or environment, 3 solver failure,
+70 internal error (a bug).
 """
 
 from __future__ import annotations
@@ -15,10 +16,10 @@ from typing import Any
 import click
 
 from impactc import __version__
-from impactc.errors import ProblemError, UsageError
+from impactc.errors import BuildError, EnvironmentProblem, ProblemError, UsageError
 from impactc.registries import INTEGRATORS, METHODS
 
-EXIT_INPUT, EXIT_SOLVER, EXIT_INTERNAL = 1, 3, 70
+EXIT_INPUT, EXIT_ENVIRONMENT, EXIT_SOLVER, EXIT_INTERNAL = 1, 2, 3, 70
 
 
 def _guarded(command: Callable[..., int | None]) -> Callable[..., None]:
@@ -34,6 +35,13 @@ def _guarded(command: Callable[..., int | None]) -> Callable[..., None]:
             code = EXIT_INPUT
         except UsageError as err:
             raise click.UsageError(str(err)) from None
+        except EnvironmentProblem as err:
+            click.echo(f"impactc: error: {err}", err=True)
+            code = EXIT_ENVIRONMENT
+        except BuildError as err:  # generated code that does not build: a bug
+            click.echo(f"impactc: build failed: {err}", err=True)
+            click.echo("impactc: this is a bug in impactc: please report it", err=True)
+            code = EXIT_INTERNAL
         except (click.exceptions.Exit, click.ClickException, KeyboardInterrupt):
             raise
         except Exception as err:  # an impactc bug: short line, details only on request
@@ -150,21 +158,20 @@ def solve(file: str, as_json: bool, plot: str | None, **problem: Any) -> int:
 @click.option("-o", "--output", type=click.Path(file_okay=False),
               help="The folder to write (default: build/<name>).")
 @click.option("--no-compile", is_flag=True, help="Write the sources only.")
+@click.option("--allow-existing", is_flag=True,
+              help="Write into a non-empty folder impactc did not create (no file of yours is "
+                   "changed).")
 @_problem_options
 @_guarded
-def build(file: str, output: str | None, no_compile: bool, **problem: Any) -> int:
+def build(file: str, output: str | None, no_compile: bool, allow_existing: bool,
+          **problem: Any) -> int:
     """Export the problem as a self-contained C library folder, compiled and smoke-run."""
     from pathlib import Path
 
-    from impactc.errors import BuildError
     from impactc.pipeline import export
     nlp = _compile(file, **problem)
     target = Path(output) if output else Path("build") / nlp.problem.name
-    try:
-        report = export(nlp, target, Path(file).name, compile_and_run=not no_compile)
-    except BuildError as err:
-        click.echo(f"impactc: build failed: {err}", err=True)
-        return EXIT_INTERNAL
+    report = export(nlp, target, Path(file).name, not no_compile, allow_existing)
     click.echo(report.summary())
     for language, text in report.hello_world.items():
         click.echo(f"hello world ({language}):")

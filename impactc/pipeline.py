@@ -50,9 +50,10 @@ def solve(nlp: Nlp) -> SolveResult:
     return Solver(nlp).solve()
 
 
-def export(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True) -> BuildReport:
+def export(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True,
+           allow_existing: bool = False) -> BuildReport:
     """`impactc build`: code generation -> rendering -> compilation -> smoke runs."""
-    return build_folder(nlp, output, source_name, compile_and_run)
+    return build_folder(nlp, output, source_name, compile_and_run, allow_existing)
 
 
 def simulate(nlp: Nlp, steps: int, plant_file: str | None, schedule_file: str | None,

@@ -229,7 +229,7 @@ def test_failed_build_leaves_the_earlier_output(tmp_path: Path) -> None:
     result = subprocess.run([sys.executable, "-m", "impactc", "build", "problems/motor.yaml",
                              "-o", str(out)], cwd=ROOT, capture_output=True, text=True,
                             env={**env_cc, "CC": "/nonexistent/cc"}, timeout=600)
-    assert result.returncode == 70 and "build failed" in result.stderr
+    assert result.returncode == 2 and "no C compiler: '/nonexistent/cc'" in result.stderr
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert [p.name for p in tmp_path.iterdir()] == ["motor"]  # no staging folder left
 

@@ -1,15 +1,23 @@
-"""`impactc build`: the exported folder, written in a temporary folder and moved into place only
-when everything (generation, compilation, the hello worlds) succeeded."""
+"""`impactc build`: the exported folder, written in a staging folder and moved into place only
+when everything (generation, compilation, the smoke runs) succeeded.
+
+A build owns only what it wrote: manifest.json lists those files. A rebuild replaces them and
+nothing else; a non-empty folder that impactc did not write is refused (unless the caller allows
+it, and even then no file of the user's is changed); the folder of the problem file itself is
+never written into.
+"""
 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from impactc.errors import EnvironmentProblem, UsageError
 from impactc.export import codegen, toolchain
 from impactc.export.render import manifest, render_targets, view
 from impactc.registries import TARGETS
@@ -37,19 +45,80 @@ class BuildReport:
         return "\n".join(lines)
 
 
-def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True) -> BuildReport:
+def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True,
+          allow_existing: bool = False) -> BuildReport:
     codegen.exportable(nlp)  # refuse before anything is written
     output = output.resolve()
-    output.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
+    owned = claim(output, Path(nlp.problem.file), allow_existing)
+    try:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
+    except OSError as err:
+        raise EnvironmentProblem(f"cannot write the output folder {output}: "
+                                 f"{err.strerror or err}") from None
     try:
         report = _build_into(nlp, staging, source_name, compile_and_run)
-        _replace(staging, output)
-    except BaseException:
+        try:
+            install(staging, output, owned)
+        except OSError as err:
+            raise EnvironmentProblem(f"cannot write into {output}: {err.strerror or err}") \
+                from None
+    finally:
         shutil.rmtree(staging, ignore_errors=True)
-        raise
     report.directory = output
     return report
+
+
+MANIFEST = "manifest.json"
+
+
+def owned_files(folder: Path) -> set[str] | None:
+    """The files an earlier impactc build wrote into ``folder``, or None if it wrote none."""
+    try:
+        data = json.loads((folder / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or not str(data.get("generated_by", "")).startswith("impactc"):
+        return None
+    files = data.get("files")
+    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+        return None
+    return {f for f in files if "/" not in f and f not in ("", ".", "..")}
+
+
+def claim(output: Path, problem_file: Path, allow_existing: bool) -> set[str]:
+    """The files of ``output`` that this build may replace; refuse a folder it may not write."""
+    if output == problem_file.resolve().parent:
+        raise UsageError(f"the output folder {output} holds the problem file: impactc never "
+                         "writes there (choose another folder with -o)")
+    if output.exists() and not output.is_dir():
+        raise UsageError(f"the output {output} is a file, not a folder")
+    if not output.exists() or not any(output.iterdir()):
+        return set()
+    owned = owned_files(output)
+    if owned is None and not allow_existing:
+        raise UsageError(f"the output folder {output} is not empty and was not written by "
+                         "impactc; choose another folder, or pass --allow-existing to add "
+                         "impactc's files to it (no file of yours is changed)")
+    return owned or set()
+
+
+def install(staging: Path, output: Path, owned: set[str]) -> None:
+    """Move the finished files into ``output``: the earlier build's files are replaced, a file
+    that impactc did not write is never overwritten or removed."""
+    new = sorted(p.name for p in staging.iterdir())
+    output.mkdir(parents=True, exist_ok=True)
+    present = set(os.listdir(output))
+    clashes = sorted((set(new) & present) - owned)
+    if clashes:
+        raise UsageError(f"{output} already holds files that impactc did not write: "
+                         f"{', '.join(clashes)}; impactc does not overwrite them")
+    for name in sorted(owned - set(new)):
+        (output / name).unlink(missing_ok=True)
+    for name in new:
+        if name != MANIFEST:
+            os.replace(staging / name, output / name)
+    os.replace(staging / MANIFEST, output / MANIFEST)  # last: the folder is complete now
 
 
 def _build_into(nlp: Nlp, directory: Path, source_name: str,
@@ -59,8 +128,6 @@ def _build_into(nlp: Nlp, directory: Path, source_name: str,
     view_ = view(nlp, code, source_name)
     targets = [t for t in TARGETS if t == "c" or t in nlp.problem.export]
     render_targets(view_, targets, directory)
-    (directory / "manifest.json").write_text(
-        json.dumps(manifest(nlp, code, view_), indent=2, sort_keys=True) + "\n")
     report = BuildReport(directory, generate_time=time.perf_counter() - start)
     if compile_and_run:
         start = time.perf_counter()
@@ -71,6 +138,11 @@ def _build_into(nlp: Nlp, directory: Path, source_name: str,
                 language, output_text = AFTER_COMPILE[step](directory, nlp.problem.name)
                 report.hello_world[language] = output_text
         report.static_memory = toolchain.sizeof_struct(directory, nlp.problem.name)
+    # what the folder's Makefile makes is ours too, even when the user ran make later
+    products = toolchain.make_products(nlp.problem.name, directory)
+    files = sorted({p.name for p in directory.iterdir()} | set(products) | {MANIFEST})
+    (directory / MANIFEST).write_text(json.dumps(
+        {**manifest(nlp, code, view_), "files": files}, indent=2, sort_keys=True) + "\n")
     report.files = {p.name: p.stat().st_size for p in sorted(directory.iterdir())
                     if p.is_file() and p.suffix != ".o"}
     return report
@@ -82,15 +154,3 @@ AFTER_COMPILE = {
     "hello_world_python": lambda directory, name: (
         "python", toolchain.run_hello_world_python(directory, name)),
 }
-
-
-def _replace(staging: Path, output: Path) -> None:
-    """Move the finished folder into place; an earlier output is replaced only now."""
-    if output.exists():
-        backup = output.with_name(f".{output.name}.old")
-        shutil.rmtree(backup, ignore_errors=True)
-        output.rename(backup)
-        staging.rename(output)
-        shutil.rmtree(backup, ignore_errors=True)
-    else:
-        staging.rename(output)

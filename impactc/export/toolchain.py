@@ -1,14 +1,18 @@
-"""Running the C toolchain on an exported folder: every failure is a BuildError with stderr."""
+"""Running the C toolchain on an exported folder.
+
+A tool that is not on the machine is an EnvironmentProblem (exit 2); a tool that runs and fails
+on what impactc generated is a BuildError with the command's output (a bug: exit 70)."""
 
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from impactc.errors import BuildError
+from impactc.errors import BuildError, EnvironmentProblem
 
 
 def run(command: list[str], cwd: Path, timeout: float = 1200,
@@ -16,8 +20,9 @@ def run(command: list[str], cwd: Path, timeout: float = 1200,
     try:
         result = subprocess.run(command, cwd=cwd, capture_output=True, text=True,
                                 timeout=timeout, env={**os.environ, **(env or {})})
-    except FileNotFoundError as err:
-        raise BuildError(command, 127, str(err)) from None
+    except FileNotFoundError:
+        raise EnvironmentProblem(f"'{command[0]}' is not installed (or not on the PATH); "
+                                 "impactc build needs it") from None
     except subprocess.TimeoutExpired:
         raise BuildError(command, -1, f"timed out after {timeout} s") from None
     if result.returncode != 0:
@@ -25,7 +30,17 @@ def run(command: list[str], cwd: Path, timeout: float = 1200,
     return result.stdout
 
 
+def c_compiler() -> str:
+    """The C compiler make will use ($CC or cc), checked to be there."""
+    compiler = os.environ.get("CC") or "cc"
+    if shutil.which(compiler.split()[0]) is None:
+        raise EnvironmentProblem(f"no C compiler: '{compiler}' is not installed (or not on the "
+                                 "PATH); set CC or install one (gcc, clang), or pass --no-compile")
+    return compiler
+
+
 def make(directory: Path, jobs: int = 2) -> str:
+    c_compiler()
     return run(["make", f"-j{jobs}"], directory)
 
 
@@ -34,7 +49,17 @@ def run_hello_world_c(directory: Path, name: str) -> str:
 
 
 def run_hello_world_python(directory: Path, name: str) -> str:
-    return run([sys.executable, f"hello_world_{name}.py"], directory)
+    # -B: no __pycache__ in the folder, which holds only what the build lists
+    return run([sys.executable, "-B", f"hello_world_{name}.py"], directory)
+
+
+def make_products(name: str, directory: Path) -> list[str]:
+    """The files `make` builds in an exported folder: an object per C source of the library,
+    the two libraries and the hello world."""
+    sources = [p for p in directory.glob("*.c") if not p.name.startswith("hello_world_")
+               and p.stem in (name, f"{name}_casadi")]
+    return sorted([f"{p.stem}.o" for p in sources] + [f"lib{name}.a", f"lib{name}.so",
+                                                       f"hello_world_{name}"])
 
 
 def sizeof_struct(directory: Path, name: str) -> int:
