@@ -138,7 +138,7 @@ def solve(file: str, as_json: bool, plot: str | None, **problem: Any) -> int:
     nlp = _compile(file, **problem)
     result = solve_once(nlp)
     if as_json:
-        click.echo(json.dumps(result.to_json(nlp)))
+        click.echo(json.dumps(result.to_json(nlp), allow_nan=False))
     else:
         from impactc.solve.report import text_report
         click.echo(text_report(nlp, result))
@@ -148,7 +148,8 @@ def solve(file: str, as_json: bool, plot: str | None, **problem: Any) -> int:
         if not as_json:
             click.echo(f"plot written to {plot}")
     if not result.success:
-        click.echo(f"impactc: solver failed: {result.status}", err=True)
+        click.echo(f"impactc: not solved: {result.status} ({result.solver} said "
+                   f"{result.solver_status}; residuals: {result.residuals})", err=True)
         return EXIT_SOLVER
     return 0
 

@@ -117,9 +117,12 @@ def test_solve_json_has_the_documented_keys() -> None:
     result = run_cli("solve", "--json", "problems/motor.yaml")
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
-    for key in ("success", "status", "objective", "iterations", "t_wall", "T", "x_opt",
-                "u_opt", "z_opt"):
+    for key in ("success", "status", "solver_status", "residuals", "objective", "iterations",
+                "t_wall", "T", "x_opt", "u_opt", "z_opt"):
         assert key in data
+    assert data["status"] == "solved" and data["success"] is True
+    assert set(data["residuals"]) == {"primal", "dual", "complementarity"}
+    assert max(data["residuals"].values()) < 1e-6
     assert set(data["x_opt"]) == {"theta", "omega"} and len(data["x_opt"]["theta"]) == 51
     assert len(data["u_opt"]["v"]) == 50 and data["z_opt"] == {}
     assert data["objective"] == pytest.approx(ref.solve(motor())[0], rel=1e-6)
@@ -129,7 +132,8 @@ def test_solve_text_report() -> None:
     result = run_cli("solve", "problems/motor.yaml")
     assert result.returncode == 0, result.stderr
     out = result.stdout
-    for fragment in ("status     Solve_Succeeded (success)", "objective", "iterations",
+    for fragment in ("status     solved (success; sqpmethod+qrqp said no_step_taken)",
+                     "residuals  primal ", "(impactc's check)", "objective", "iterations",
                      "wall time", "T          0.1666", "u(0)       v = -10", "theta [rad]",
                      "omega [rad/s]", "v [V]"):
         assert fragment in out
@@ -184,7 +188,8 @@ def test_solver_failure_exits_3(tmp_path: Path) -> None:
     path.write_text(text)
     result = run_cli("solve", str(path))
     assert result.returncode == 3
-    assert "solver failed: Maximum_Iterations_Exceeded" in result.stderr
+    assert "not solved: max_iter (sqpmethod+qrqp said Maximum_Iterations_Exceeded" in \
+        result.stderr
 
 
 def test_plot(tmp_path: Path) -> None:

@@ -54,7 +54,7 @@ class ClarabelBackend:
                         "tol_feas": 1e-10, **options}
 
     def solve(self, w0: np.ndarray, p: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
-              lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, float, bool, str, int]:
+              lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, float, str, int]:
         import clarabel
         P, _, c, A, g0, f0 = self.data.at(p, self.n)
         identity = sparse.identity(self.n, format="csc")
@@ -77,8 +77,7 @@ class ClarabelBackend:
         solution = solver.solve()
         status = str(solution.status)
         w = np.array(solution.x)
-        return w, float(solution.obj_val) + f0, status == "Solved", status, \
-            int(solution.iterations)
+        return w, float(solution.obj_val) + f0, status, int(solution.iterations)
 
 
 class PiqpBackend:
@@ -88,7 +87,7 @@ class PiqpBackend:
         self.options = {"verbose": False, "eps_abs": 1e-10, "eps_rel": 1e-10, **options}
 
     def solve(self, w0: np.ndarray, p: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
-              lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, float, bool, str, int]:
+              lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, float, str, int]:
         import piqp
         _, P, c, A, g0, f0 = self.data.at(p, self.n)
         parts = _split(A, g0, lbg, ubg, lbw, ubw)
@@ -100,5 +99,4 @@ class PiqpBackend:
         status = solver.solve()
         w = np.array(solver.result.x)
         f = 0.5 * w @ (P @ w) + c @ w + f0
-        return w, float(f), status == piqp.PIQP_SOLVED, str(status), \
-            int(solver.result.info.iter)
+        return w, float(f), status.name, int(solver.result.info.iter)

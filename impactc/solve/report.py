@@ -20,7 +20,9 @@ def text_report(nlp: Nlp, result: SolveResult, rows: int = 11) -> str:
         + ("" if nlp.method.type == "direct_collocation" else
            f", {nlp.method.integrator} x{nlp.method.steps}"),
         f"solver     {result.solver}",
-        f"status     {result.status} ({'success' if result.success else 'FAILED'})",
+        f"status     {result.status} ({'success' if result.success else 'FAILED'}; "
+        f"{result.solver} said {result.solver_status})",
+        f"residuals  {result.residuals} (impactc's check)",
         f"objective  {result.objective:.10g}",
         f"iterations {result.iterations}",
         f"wall time  {result.t_wall * 1e3:.3f} ms",

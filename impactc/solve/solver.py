@@ -17,12 +17,40 @@ from impactc.registries import SOLVERS, solver_options
 from impactc.solve.qp import nonlinear_terms
 from impactc.solve.qp_backends import ClarabelBackend, PiqpBackend
 from impactc.transcription.nlp import Nlp
+from impactc.transcription.optimality import OptimalityCheck, Residuals
+
+# impactc's statuses; only "solved" is a success, and only when impactc's own check agrees
+SOLVED, INFEASIBLE, UNBOUNDED, MAX_ITER, NOT_FINITE, NOT_SOLVED = (
+    "solved", "infeasible", "unbounded", "max_iter", "not_finite", "not_solved")
+
+# what a solver's own status says beyond "not solved" (ipopt, clarabel, piqp, osqp, sqpmethod)
+SOLVER_VERDICTS = {
+    INFEASIBLE: {"Infeasible_Problem_Detected", "PrimalInfeasible", "AlmostPrimalInfeasible",
+                 "PIQP_PRIMAL_INFEASIBLE", "primal infeasible", "crossed bounds"},
+    NOT_FINITE: {NOT_FINITE, "parameters or start not finite"},
+    UNBOUNDED: {"Diverging_Iterates", "DualInfeasible", "AlmostDualInfeasible",
+                "PIQP_DUAL_INFEASIBLE", "dual infeasible"},
+    MAX_ITER: {"Maximum_Iterations_Exceeded", "MaxIterations", "PIQP_MAX_ITER_REACHED",
+               "maximum iterations reached", "Maximum_CpuTime_Exceeded", "MaxTime"},
+}
+
+
+def verdict(solver_status: str, residuals: Residuals, finite: bool) -> str:
+    """impactc's status of a point: solved only when the residuals are within tolerance."""
+    if finite and residuals.within():
+        return SOLVED
+    for status, names in SOLVER_VERDICTS.items():
+        if solver_status in names:
+            return status
+    return NOT_SOLVED if finite else NOT_FINITE
 
 
 @dataclass(frozen=True)
 class SolveResult:
-    success: bool
-    status: str
+    success: bool  # the status is "solved": impactc checked the residuals itself
+    status: str  # impactc's status (see SOLVED, INFEASIBLE, ...)
+    solver_status: str  # what the solver itself said
+    residuals: Residuals
     objective: float
     iterations: int
     t_wall: float
@@ -35,16 +63,27 @@ class SolveResult:
     lam_w: np.ndarray | None = None  # multipliers, for a hot start (sqpmethod)
     lam_g: np.ndarray | None = None
 
-    def trajectories(self, nlp: Nlp) -> dict[str, dict[str, list[float]]]:
+    def trajectories(self, nlp: Nlp) -> dict[str, dict[str, list[float | None]]]:
         m = nlp.problem.model
-        return {"x_opt": {v.name: self.X[i].tolist() for i, v in enumerate(m.states)},
-                "u_opt": {v.name: self.U[i].tolist() for i, v in enumerate(m.controls)},
-                "z_opt": {v.name: self.Z[i].tolist() for i, v in enumerate(m.algebraic)}}
+        return {"x_opt": {v.name: _finite_list(self.X[i]) for i, v in enumerate(m.states)},
+                "u_opt": {v.name: _finite_list(self.U[i]) for i, v in enumerate(m.controls)},
+                "z_opt": {v.name: _finite_list(self.Z[i]) for i, v in enumerate(m.algebraic)}}
 
     def to_json(self, nlp: Nlp) -> dict[str, Any]:
-        return {"success": self.success, "status": self.status, "objective": self.objective,
-                "iterations": self.iterations, "t_wall": self.t_wall, "T": self.T,
-                "solver": self.solver, "N": nlp.N, **self.trajectories(nlp)}
+        """Strict JSON: a number that is not finite is null (the status says why)."""
+        return {"success": self.success, "status": self.status,
+                "solver_status": self.solver_status, "residuals": self.residuals.to_json(),
+                "objective": _finite(self.objective), "iterations": self.iterations,
+                "t_wall": self.t_wall, "T": _finite(self.T), "solver": self.solver,
+                "N": nlp.N, **self.trajectories(nlp)}
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def _finite_list(values: np.ndarray) -> list[float | None]:
+    return [_finite(v) for v in np.asarray(values, dtype=float)]
 
 
 class Solver:
@@ -60,7 +99,9 @@ class Solver:
         expand = nlp.problem.model.symbolic is ca.SX
         self._bounds = functions["bounds"].expand() if expand else functions["bounds"]
         self._trajectories = functions["trajectories"]
+        self._objective = functions["nlp"]
         self._backend = self._make_backend(info.backend, expand)
+        self.check = OptimalityCheck(nlp)
 
     def _refuse_if_not_qp(self) -> None:
         reasons = nonlinear_terms(self.nlp.problem)
@@ -95,27 +136,51 @@ class Solver:
         w0 = self.nlp.w0 if w0 is None else w0
         lbw, ubw, lbg, ubg = self.bounds(p)
         start = time.perf_counter()
-        lam_w = lam_g = None
-        if isinstance(self._backend, SqpSteps):
-            w, f, success, status, iterations, lam_w, lam_g = self._backend.solve(
-                w0, p, lbw, ubw, lbg, ubg, lam)
-            t_wall = time.perf_counter() - start
-        elif isinstance(self._backend, ca.Function):
-            out = self._backend(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
-            t_wall = time.perf_counter() - start
-            stats = self._backend.stats()
-            w, f = np.array(out["x"]).ravel(), float(out["f"])
-            success = bool(stats.get("success", False))
-            status = str(stats.get("return_status", "unknown"))
-            iterations = int(stats.get("iter_count", stats.get("n_iter", 0)) or 0)
-        else:
-            w, f, success, status, iterations = self._backend.solve(w0, p, lbw, ubw, lbg, ubg)
-            t_wall = time.perf_counter() - start
+        refusal = self._refusal(p, w0, lbw, ubw, lbg, ubg)
+        run = (w0, float("nan"), refusal, 0, None, None) if refusal else \
+            self._run(w0, p, lbw, ubw, lbg, ubg, lam)
+        w, f, solver_status, iterations, lam_w, lam_g = run
+        t_wall = time.perf_counter() - start
+        finite = bool(np.all(np.isfinite(w)) and np.isfinite(f))
+        residuals = self.check.measure(w, p, lam_w, lam_g) if finite else \
+            Residuals(np.inf, np.inf, np.inf)
+        status = verdict(solver_status, residuals, finite)
         X, U, Z, T = (np.array(v) for v in self._trajectories(w, p))
         m, N = self.nlp.problem.model, self.nlp.N
-        return SolveResult(success, status, f, iterations, t_wall, float(T.ravel()[0]), w,
-                           X.reshape(m.nx, N + 1), U.reshape(m.nu, N),
-                           Z.reshape(m.nz, N + 1), self.describe(), lam_w, lam_g)
+        return SolveResult(status == SOLVED, status, solver_status, residuals, f, iterations,
+                           t_wall, float(T.ravel()[0]), w, X.reshape(m.nx, N + 1),
+                           U.reshape(m.nu, N), Z.reshape(m.nz, N + 1), self.describe(),
+                           lam_w, lam_g)
+
+    def _refusal(self, p: np.ndarray, w0: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
+                 lbg: np.ndarray, ubg: np.ndarray) -> str:
+        """Why no solver should start (crossed bounds, a start where the problem is not
+        finite), or ''. A solver handed such a problem may run for minutes or claim success."""
+        if np.any(lbw > ubw) or np.any(lbg > ubg):
+            return "crossed bounds"
+        start = np.clip(w0, lbw, ubw)  # where every solver starts: the guess within the bounds
+        f, g = self._objective(start, p)
+        finite = np.all(np.isfinite(p)) and np.all(np.isfinite(start)) and \
+            np.isfinite(float(f)) and np.all(np.isfinite(np.array(g)))
+        return "" if finite else "parameters or start not finite"
+
+    def _run(self, w0: np.ndarray, p: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
+             lbg: np.ndarray, ubg: np.ndarray,
+             lam: tuple[np.ndarray, np.ndarray] | None) -> tuple[Any, ...]:
+        """(w, f, the solver's status, iterations, lam_w, lam_g) of one solver run."""
+        if isinstance(self._backend, SqpSteps):
+            w, _, status, iterations, lam_w, lam_g = self._backend.solve(w0, p, lbw, ubw, lbg,
+                                                                         ubg, lam)
+            return w, float(self._objective(w, p)[0]), status, iterations, lam_w, lam_g
+        if isinstance(self._backend, ca.Function):
+            out = self._backend(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+            stats = self._backend.stats()
+            iterations = int(stats.get("iter_count", stats.get("n_iter", 0)) or 0)
+            return (np.array(out["x"]).ravel(), float(out["f"]),
+                    str(stats.get("return_status", "unknown")), iterations,
+                    np.array(out["lam_x"]).ravel(), np.array(out["lam_g"]).ravel())
+        w, f, status, iterations = self._backend.solve(w0, p, lbw, ubw, lbg, ubg)
+        return w, f, status, iterations, None, None
 
     def describe(self) -> str:
         c = self.config
@@ -126,8 +191,9 @@ class SqpSteps:
     """sqpmethod, one iteration per call, looped here: the exported C solver runs the very
     same loop around the very same generated step, so both give the same iterates.
 
-    A call that takes no step (the point already satisfies the convergence test) ends the
-    loop with success; reaching max_iter steps ends it with failure.
+    A call that takes no step ends the loop, as max_iter steps do. Whether that point solves
+    the problem is not the loop's to say: a failed QP takes no step either. impactc's own check
+    of the residuals decides.
     """
 
     def __init__(self, nlp: Nlp, options: dict[str, Any], expand: bool):
@@ -151,12 +217,15 @@ class SqpSteps:
             lam_w_new, lam_g_new = np.array(out["lam_x"]).ravel(), np.array(out["lam_g"]).ravel()
             f = float(out["f"])
             if not np.all(np.isfinite(w_new)):
-                return w, f, False, "not_finite", iteration, lam_w, lam_g
+                return w, f, NOT_FINITE, iteration, lam_w, lam_g
             if (np.array_equal(w_new, w) and np.array_equal(lam_w_new, lam_w)
                     and np.array_equal(lam_g_new, lam_g)):
-                return w, f, True, "Solve_Succeeded", iteration, lam_w, lam_g
+                return w, f, NO_STEP, iteration, lam_w, lam_g
             w, lam_w, lam_g = w_new, lam_w_new, lam_g_new
-        return w, f, False, "Maximum_Iterations_Exceeded", self.max_iter, lam_w, lam_g
+        return w, f, "Maximum_Iterations_Exceeded", self.max_iter, lam_w, lam_g
+
+
+NO_STEP = "no_step_taken"  # the sqpmethod loop's own status: it stopped, solved or not
 
 
 TINY = 1e-150  # hot-start values below this are zero: they would turn denormal

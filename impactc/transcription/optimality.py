@@ -1,0 +1,150 @@
+"""What "solved" means for an Nlp: its KKT conditions, measured by impactc itself.
+
+    minimize f(w, p)  s.t.  lbg(p) <= g(w, p) <= ubg(p),  lbw(p) <= w <= ubw(p)
+
+with multipliers in CasADi's convention (positive at an upper bound, negative at a lower one):
+stationarity  grad f + J' lam_g + lam_w = 0. Three scaled residuals, each compared with its
+tolerance:
+
+- primal: the largest bound violation, each divided by max(1, |bound|);
+- dual: |grad f + J' lam_g + lam_w|_inf divided by max(1, the largest term it sums);
+- complementarity: for every multiplier, its size (divided by the dual scale) times the
+  distance to the bound it pushes against (divided by max(1, |bound|)); a multiplier that
+  pushes against an infinite bound has the wrong sign and counts with its full size.
+
+The same Function is evaluated by the Python solve for every solver and generated into the
+exported C of the qrqp backend, so that both judge a point alike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from impactc.transcription.nlp import Nlp
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    primal: float = 1e-6
+    dual: float = 1e-6
+    complementarity: float = 1e-6
+
+
+TOLERANCES = Tolerances()
+
+
+@dataclass(frozen=True)
+class Residuals:
+    primal: float
+    dual: float
+    complementarity: float
+
+    def within(self, tol: Tolerances = TOLERANCES) -> bool:
+        values = (self.primal, self.dual, self.complementarity)
+        return all(np.isfinite(v) for v in values) and self.primal <= tol.primal and \
+            self.dual <= tol.dual and self.complementarity <= tol.complementarity
+
+    def to_json(self) -> dict[str, float | None]:
+        return {k: (float(v) if np.isfinite(v) else None) for k, v in
+                (("primal", self.primal), ("dual", self.dual),
+                 ("complementarity", self.complementarity))}
+
+    def __str__(self) -> str:
+        return (f"primal {self.primal:.1e}, dual {self.dual:.1e}, "
+                f"complementarity {self.complementarity:.1e}")
+
+
+def _violation(value: Any, lower: Any, upper: Any) -> Any:
+    below = ca.fmax(lower - value, 0) / ca.fmax(1, ca.fabs(lower))
+    above = ca.fmax(value - upper, 0) / ca.fmax(1, ca.fabs(upper))
+    return ca.mmax(ca.vertcat(0, below, above))
+
+
+def _distance(bound: Any, gap: Any) -> Any:
+    """The scaled distance to a bound; 1 (no bound to be near) where the bound is infinite."""
+    return ca.if_else(ca.fabs(bound) < np.inf, ca.fmax(gap, 0) / ca.fmax(1, ca.fabs(bound)), 1)
+
+
+def _complementarity(value: Any, lower: Any, upper: Any, lam: Any, scale: Any) -> Any:
+    up = ca.fmax(lam, 0) / scale * _distance(upper, upper - value)
+    lo = ca.fmax(-lam, 0) / scale * _distance(lower, value - lower)
+    return ca.mmax(ca.vertcat(0, up, lo))
+
+
+def residual_function(nlp: Nlp, name: str = "residuals") -> ca.Function:
+    """(w, p, lam_w, lam_g) -> (primal, dual, complementarity), each a scalar."""
+    w, p = nlp.w, nlp.p
+    lam_w, lam_g = ca.MX.sym("lam_w", nlp.nw), ca.MX.sym("lam_g", nlp.ng)
+    grad_f = ca.gradient(nlp.f, w)
+    jt_lam = ca.jtimes(nlp.g, w, lam_g, True) if nlp.ng else ca.MX.zeros(nlp.nw)
+    terms = ca.vertcat(ca.fabs(grad_f), ca.fabs(jt_lam), ca.fabs(lam_w))
+    scale = ca.fmax(1, ca.mmax(terms))
+    dual = ca.norm_inf(grad_f + jt_lam + lam_w) / scale
+    primal = ca.fmax(_violation(w, nlp.lbw, nlp.ubw), _violation(nlp.g, nlp.lbg, nlp.ubg))
+    complementarity = ca.fmax(_complementarity(w, nlp.lbw, nlp.ubw, lam_w, scale),
+                              _complementarity(nlp.g, nlp.lbg, nlp.ubg, lam_g, scale))
+    return ca.Function(name, [w, p, lam_w, lam_g], [primal, dual, complementarity],
+                       ["w", "p", "lam_w", "lam_g"], ["primal", "dual", "complementarity"])
+
+
+class OptimalityCheck:
+    """Judges a point of an Nlp: with the solver's multipliers if it gave them, else (or when
+    they fail) with multipliers impactc estimates itself from the active constraints."""
+
+    def __init__(self, nlp: Nlp):
+        self.nlp = nlp
+        self.residuals = residual_function(nlp)
+        w, p = nlp.w, nlp.p
+        self.parts = ca.Function("kkt_parts", [w, p], [
+            ca.gradient(nlp.f, w), ca.densify(ca.jacobian(nlp.g, w)), nlp.g,
+            nlp.lbw, nlp.ubw, nlp.lbg, nlp.ubg])
+
+    def measure(self, w: np.ndarray, p: np.ndarray, lam_w: np.ndarray | None = None,
+                lam_g: np.ndarray | None = None) -> Residuals:
+        if not np.all(np.isfinite(w)):
+            return Residuals(np.inf, np.inf, np.inf)
+        best = None
+        if lam_w is not None and lam_g is not None and np.all(np.isfinite(lam_w)) and \
+                np.all(np.isfinite(lam_g)):
+            best = self._evaluate(w, p, lam_w, lam_g)
+            if best.within():
+                return best
+        estimated = self._evaluate(w, p, *self.estimate_multipliers(w, p))
+        return estimated if best is None or estimated.within() else best
+
+    def _evaluate(self, w: np.ndarray, p: np.ndarray, lam_w: np.ndarray,
+                  lam_g: np.ndarray) -> Residuals:
+        values = [float(v) for v in self.residuals(w, p, lam_w, lam_g)]
+        values = [v if np.isfinite(v) else np.inf for v in values]
+        return Residuals(*values)
+
+    def estimate_multipliers(self, w: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The multipliers of the (nearly) active constraints that best cancel grad f, with
+        the signs their bounds allow; every other multiplier is zero."""
+        from scipy.optimize import lsq_linear
+
+        grad, J, g, lbw, ubw, lbg, ubg = (np.array(v, dtype=float) for v in self.parts(w, p))
+        grad, g = grad.ravel(), g.ravel()
+        J = J.reshape(self.nlp.ng, self.nlp.nw)
+        columns, lower, upper, where = [], [], [], []
+        for kind, values, lo, hi in (("w", w, lbw.ravel(), ubw.ravel()),
+                                     ("g", g, lbg.ravel(), ubg.ravel())):
+            near_lo = np.isfinite(lo) & (values - lo <= 1e-6 * np.maximum(1, np.abs(lo)))
+            near_hi = np.isfinite(hi) & (hi - values <= 1e-6 * np.maximum(1, np.abs(hi)))
+            for i in np.flatnonzero(near_lo | near_hi):
+                columns.append(J[i] if kind == "g" else np.eye(1, self.nlp.nw, i)[0])
+                lower.append(-np.inf if near_lo[i] else 0.0)
+                upper.append(np.inf if near_hi[i] else 0.0)
+                where.append((kind, i))
+        lam_w, lam_g = np.zeros(self.nlp.nw), np.zeros(self.nlp.ng)
+        if not columns or not np.all(np.isfinite(grad)):
+            return lam_w, lam_g
+        A = np.array(columns).T
+        solution = lsq_linear(A, -grad, bounds=(lower, upper), method="bvls")
+        for (kind, i), value in zip(where, solution.x, strict=True):
+            (lam_w if kind == "w" else lam_g)[i] = value
+        return lam_w, lam_g
