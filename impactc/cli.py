@@ -79,8 +79,10 @@ def schema() -> None:
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (for CI).")
 @click.option("--dump", is_flag=True, help="Print the checked problem (IR 1).")
+@click.option("--dump-stages", is_flag=True,
+              help="Print the problem in stage form: what a structure-exploiting solver gets.")
 @_guarded
-def check(files: tuple[str, ...], as_json: bool, dump: bool) -> int:
+def check(files: tuple[str, ...], as_json: bool, dump: bool, dump_stages: bool) -> int:
     """Check problem files: one summary line per valid file, every error of an invalid one."""
     from impactc.pipeline import check_files
     results = check_files(files)
@@ -94,6 +96,9 @@ def check(files: tuple[str, ...], as_json: bool, dump: bool) -> int:
                 click.echo(result.summary_line())
                 if dump:
                     click.echo(result.problem.dump())
+                if dump_stages:
+                    from impactc.pipeline import stages_of
+                    click.echo(stages_of(result.problem).dump())
     return 0 if all(r.ok for r in results) else EXIT_INPUT
 
 

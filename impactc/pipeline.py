@@ -25,6 +25,8 @@ from impactc.simulate import closed_loop
 from impactc.solve.solver import Solver, SolveResult
 from impactc.transcription import transcribe
 from impactc.transcription.nlp import Nlp
+from impactc.transcription.stageform import StageOcp
+from impactc.transcription.staging import stage_form
 
 
 def load_problem(path: str | Path, overrides: Overrides | None = None) -> Problem:
@@ -38,6 +40,11 @@ def load_problem(path: str | Path, overrides: Overrides | None = None) -> Proble
 def check_files(paths: Iterable[str]) -> list[CheckResult]:
     """`impactc check`: every file checked on its own, its diagnostics kept."""
     return [check_one(path) for path in paths]
+
+
+def stages_of(problem: Problem) -> StageOcp:
+    """problem -> transcription's stage form (IR 2a), for `impactc check --dump-stages`."""
+    return stage_form(problem, problem.method)
 
 
 def compile_nlp(path: str | Path, overrides: Overrides | None = None) -> Nlp:

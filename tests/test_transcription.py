@@ -217,3 +217,26 @@ def test_dae_cart_pendulum_solves_with_consistent_algebraic_states() -> None:
         x, u, z = result.X[:, k], result.U[:, min(k, nlp.N - 1)], result.Z[0, k]
         assert abs(float(dae_alg(x, u[0], z, 0))) < 1e-7
     assert result.X[0, -1] == pytest.approx(0.5, abs=0.05)
+
+
+def test_stage_form_places_grid_point_N_with_a_control_in_the_last_interval() -> None:
+    """cart_pendulum_dae's algebraic equation at k = N uses the control of the last interval:
+    z_N and that row sit in stage N - 1; x_N alone is left to stage N."""
+    from impactc.pipeline import load_problem, stages_of
+    ocp = stages_of(load_problem(ROOT / "problems" / "cart_pendulum_dae.yaml"))
+    last_interval, last = ocp.stage(ocp.N - 1), ocp.stage(ocp.N)
+    assert last_interval.block("z_next") is not None and last_interval.row_labels == ("alg",
+                                                                                     "alg")
+    assert last.nu == 0 and last.ng == 0 and last.nx == 6
+    assert len({ocp.class_of[k] for k in range(1, ocp.N - 1)}) == 1  # one middle class
+    assert "class last_interval: stages 19" in ocp.dump()
+
+
+def test_stage_form_of_a_free_end_time_is_a_state() -> None:
+    from impactc.pipeline import load_problem, stages_of
+    ocp = stages_of(load_problem(ROOT / "problems" / "min_time.yaml"))
+    for k in (0, 5, ocp.N):
+        assert ocp.stage(k).block("T") is not None
+    lbx, ubx, *_ = ocp.stage(0).bounds(ocp.stage_parameters(0, ocp.p_default))
+    assert float(lbx[2]) == 0.1 and float(ubx[2]) == 10  # T's bounds at k = 0
+    assert np.all(np.array(lbx[:2]) == 0) and np.all(np.array(ubx[:2]) == 0)  # x(0) == 0

@@ -1,4 +1,5 @@
-"""Transcription: Problem (IR 1) -> Nlp (IR 2), by the method the problem names."""
+"""Transcription: Problem (IR 1) -> StageOcp (the stage form) -> Nlp (IR 2), by the method the
+problem names."""
 
 from __future__ import annotations
 
@@ -6,20 +7,22 @@ from collections.abc import Callable
 
 from impactc.frontend.problem import Method, Problem
 from impactc.registries import METHODS
-from impactc.transcription.collocation import direct_collocation
+from impactc.transcription.flat import flatten
 from impactc.transcription.nlp import Nlp
-from impactc.transcription.shooting import multiple_shooting, single_shooting
+from impactc.transcription.stageform import StageOcp
+from impactc.transcription.staging import INTERVALS, stage_form
 
-# the implementation of every method in the registry
-TRANSCRIBERS: dict[str, Callable[[Problem, Method], Nlp]] = {
-    "multiple_shooting": multiple_shooting,
-    "single_shooting": single_shooting,
-    "direct_collocation": direct_collocation,
+# the implementation of every method in the registry: its interval, and how w is laid out
+TRANSCRIBERS: dict[str, Callable[[StageOcp], Nlp]] = {
+    "multiple_shooting": flatten,
+    "single_shooting": lambda ocp: flatten(ocp, single=True),
+    "direct_collocation": flatten,
 }
-assert set(TRANSCRIBERS) == set(METHODS), "every registered method needs a transcriber"
+assert set(TRANSCRIBERS) == set(METHODS) == set(INTERVALS), \
+    "every registered method needs an interval and a layout"
 
 
 def transcribe(problem: Problem, method: Method | None = None) -> Nlp:
     """The NLP of ``problem`` by its own method, or by ``method`` when given (--method, --N)."""
     chosen = method or problem.method
-    return TRANSCRIBERS[chosen.type](problem, chosen)
+    return TRANSCRIBERS[chosen.type](stage_form(problem, chosen))

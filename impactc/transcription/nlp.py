@@ -2,9 +2,10 @@
 
     minimize f(w, p)  subject to  lbg(p) <= g(w, p) <= ubg(p),  lbw(p) <= w <= ubw(p)
 
-w is ordered stage by stage ([x0 (z0) u0 x1 (z1) u1 ... xN (zN)], then T when free) and g
-stage by stage ([gap0 con0 gap1 con1 ... conN]), the order that structure-exploiting
-solvers (hpipm, fatrop) detect.
+It is assembled from the stage form (transcription/flat.py): w is ordered stage by stage
+([x_0 u_0 x_1 u_1 ... x_N], each u_k holding the stage's local variables) and g stage by stage
+([gap_0 con_0 gap_1 con_1 ... con_N]), the order that structure-exploiting solvers (hpipm,
+fatrop) detect.
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ class Nlp:
     guess_X: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     guess_U: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     guess_Z: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    stages: Any = None  # the StageOcp this Nlp was assembled from
 
     @property
     def N(self) -> int:

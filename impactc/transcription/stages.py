@@ -1,8 +1,8 @@
-"""What every transcription shares: the stage functions, the parameter layout, the time grid.
+"""What every transcription shares: the point functions and the parameter layout.
 
-A stage function evaluates IR 1 expressions at one grid point. Its inputs are always
+A point function evaluates IR 1 expressions at one grid point. Its inputs are always
 (x, u, z, ps, t, T): ps stacks every parameter's value at that grid point, so that one
-Function serves all stages and can be mapped over the grid (generated once in C).
+Function serves all grid points.
 """
 
 from __future__ import annotations
@@ -88,25 +88,6 @@ def parameter_layout(problem: Problem, N: int) -> ParameterLayout:
     stage_index = np.vstack(columns) if columns else np.zeros((0, N + 1), dtype=int)
     flat = np.concatenate(default) if default else np.zeros(0)
     return ParameterLayout(index, flat, stage_index)
-
-
-def stage_parameters(p: Any, layout: ParameterLayout) -> Any:
-    """The (nps, N+1) matrix of stage parameter vectors, as an expression of p."""
-    rows, cols = layout.stage_index.shape
-    if rows == 0:
-        return ca.MX(0, cols)
-    return ca.reshape(p[layout.stage_index.flatten(order="F").tolist()], rows, cols)
-
-
-def horizon_expr(problem: Problem, p: Any, layout: ParameterLayout, w: Any,
-                 T_index: int | None) -> Any:
-    h = problem.horizon
-    if h.kind == "fixed":
-        return ca.MX(h.value)
-    if h.kind == "parameter":
-        return p[int(layout.index[h.parameter][0, 0])]
-    assert T_index is not None
-    return w[T_index]
 
 
 def over_grid(function: ca.Function, n: int, symbolic: Any) -> Any:
