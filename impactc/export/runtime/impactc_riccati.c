@@ -1,0 +1,530 @@
+/* impactc runtime: a generalized Riccati recursion for equality-constrained stage LQ problems.
+ *
+ *   minimize   sum_k 1/2 [u;x]' [R S; S' Q] [u;x] + r'u + q'x
+ *   subject to x_{k+1} = A_k x_k + B_k u_k + b_k            (k = 0..N-1)
+ *              Eu_k u_k + Ex_k x_k + e_k = 0                 (k = 0..N, ne_k rows)
+ *
+ * x_0 is a variable like any other; "x_0 = x_current" is a set of rows of stage 0. Rows that a
+ * stage's u cannot satisfy are propagated to the stage before as a constraint on its state
+ * (a constraint-to-go, as in Laine and Tomlin's constrained LQR, and in FATROP's generalized
+ * Riccati); a stage's u is split by a QR factorization with column pivoting into the part the
+ * rows fix and the part the cost chooses. So terminal constraints and a fixed x_0 are exact,
+ * with no penalty, and the recursion stays linear in N.
+ *
+ * factor() needs the matrices only; solve() the vectors: an interior-point method factors once
+ * per iteration and solves twice (predictor, corrector). */
+
+#define IC_RANK_TOL 1e-11
+#define IC_CONSISTENCY_TOL 1e-8
+
+enum { IC_OK = 0, IC_NOT_CONVEX = 1, IC_INCONSISTENT = 2 };
+
+typedef struct {
+  int nx, nu, nxn;   /* sizes of x_k and u_k, and of x_{k+1} (0 for the last stage) */
+  /* the stage's data, set by the caller before factor (matrices) and solve (vectors) */
+  double *R, *S, *Q, *A, *B;          /* nu x nu, nu x nx, nx x nx, nxn x nx, nxn x nu */
+  double *r, *q, *b;                  /* nu, nx, nxn */
+  int ne;                             /* equality rows of this stage */
+  double *Eu, *Ex, *e;                /* ne x nu, ne x nx (leading dimension ld_rows), ne */
+  /* the factorization */
+  int m, rank, mh, rank_h;            /* stacked rows, their rank in u, rows propagated */
+  double *Quu, *Qux, *K, *P, *Lyy;    /* nu x nu, nu x nx, nu x nx, nx x nx, (nu-rank)^2 */
+  double *Fu, *tau, *Qh, *X12;        /* QR of Gu' (nu x m), its reflectors, Q (nu x nu) */
+  double *H, *C3;                     /* the constraint-to-go (mh x nx), dependent rows */
+  int *perm, *perm_h;                 /* pivots of the QR of Gu' and of the propagated rows */
+  /* the vectors of a solve */
+  double *k, *p, *h, *qu, *g, *hfull; /* nu, nx, mh, nu, m, m */
+  /* the solution */
+  double *u, *x, *lam, *mu, *nu_h;    /* nu, nx, nx (costate of this stage's x), ne, mh */
+} ic_lq_stage;
+
+typedef struct {
+  int N;
+  int ld_rows;             /* leading dimension of Eu, Ex (the most rows a stage can have) */
+  ic_lq_stage* stages;     /* N + 1 of them */
+  double* work;            /* scratch: at least 4 * (max m) + 4 * (max nx + max nu) doubles */
+  double* work_mat;        /* scratch: (max m) * (max nx + max nu) doubles */
+  /* the x_0 problem: minimize 1/2 x'P_0 x + p_0'x  s.t.  H_0 x + h_0 = 0 */
+  double *F0, *tau0, *Q0, *L0;   /* QR of H_0' (nx x mh), Q (nx x nx), chol of the rest */
+  int *perm0;
+  int rank0;
+} ic_lq;
+
+/* ---- factor: the matrices, backward ---- */
+
+/* Stack this stage's rows with the constraint-to-go of the next one:
+ * Gu = [Eu; H' B], Gx = [Ex; H' A] (the next stage's H, mh x nxn). Gu' goes to s->Fu (nu x m),
+ * Gx to gx (m x nx, leading dimension m). */
+IC_STATIC void ic_stack_rows(const ic_lq_stage* s, const ic_lq_stage* next, int ld_rows,
+                          double* gx) {
+  int i, j, m = s->m;
+  for (i = 0; i < s->ne; ++i) {
+    for (j = 0; j < s->nu; ++j) s->Fu[j + i * s->nu] = s->Eu[i + j * ld_rows];
+    for (j = 0; j < s->nx; ++j) gx[i + j * m] = s->Ex[i + j * ld_rows];
+  }
+  if (next && next->mh > 0) {
+    /* (H B)' = B' H': nu x mh; H A: mh x nx */
+    for (i = 0; i < next->mh; ++i) {
+      for (j = 0; j < s->nu; ++j) {
+        int l;
+        double v = 0.0;
+        for (l = 0; l < s->nxn; ++l) v += next->H[i + l * next->nx] * s->B[l + j * s->nxn];
+        s->Fu[j + (s->ne + i) * s->nu] = v;
+      }
+      for (j = 0; j < s->nx; ++j) {
+        int l;
+        double v = 0.0;
+        for (l = 0; l < s->nxn; ++l) v += next->H[i + l * next->nx] * s->A[l + j * s->nxn];
+        gx[s->ne + i + j * m] = v;
+      }
+    }
+  }
+}
+
+/* The rows that u cannot satisfy, W' Gx with W = perm [-X12; I], compressed to the
+ * independent ones (the next-earlier stage sees at most nx of them). */
+IC_STATIC int ic_propagate(ic_lq_stage* s, const double* gx, double* work) {
+  int i, j, l, m = s->m, r = s->rank, nrest = m - r;
+  double* t = work;  /* the propagated rows, transposed: nx x nrest */
+  for (i = 0; i < nrest; ++i) {
+    for (j = 0; j < s->nx; ++j) {
+      double v = gx[s->perm[r + i] + j * m];
+      for (l = 0; l < r; ++l) v -= s->X12[l + i * s->nu] * gx[s->perm[l] + j * m];
+      t[j + i * s->nx] = v;
+    }
+  }
+  if (nrest == 0 || s->nx == 0) {
+    s->mh = 0;
+    s->rank_h = 0;
+    return nrest;
+  }
+  {
+    double* tau = t + s->nx * nrest;
+    double* w = tau + (s->nx < nrest ? s->nx : nrest) + 1;
+    double norm = 0.0;
+    int rk;
+    for (i = 0; i < s->nx * nrest; ++i) if (fabs(t[i]) > norm) norm = fabs(t[i]);
+    if (norm == 0.0) {
+      rk = 0;
+      for (i = 0; i < nrest; ++i) s->perm_h[i] = i;
+    } else {
+      /* copy before the QR: the kept rows are the original ones, not R's */
+      double* keep = w + nrest;
+      ic_copy(s->nx * nrest, t, keep);
+      rk = ic_geqp3(s->nx, nrest, t, s->nx, s->perm_h, tau, w, IC_RANK_TOL);
+      for (i = 0; i < rk; ++i) {
+        for (j = 0; j < s->nx; ++j) s->H[i + j * s->nx] = keep[j + s->perm_h[i] * s->nx];
+      }
+      /* dependent rows: coefficients C3 = R11^-1 R12 (rk x (nrest - rk)) */
+      for (j = 0; j < nrest - rk; ++j) {
+        for (i = 0; i < rk; ++i) s->C3[i + j * s->nx] = t[i + (rk + j) * s->nx];
+        ic_trsv_un(rk, t, s->nx, s->C3 + j * s->nx);
+      }
+    }
+    s->mh = rk;
+    s->rank_h = rk;
+  }
+  return nrest;
+}
+
+/* factor stage s given the next stage (NULL for the last) */
+IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
+  ic_lq_stage* s = &lq->stages[k];
+  const ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
+  int nu = s->nu, nx = s->nx, i, j, free_u;
+  double* gx = lq->work_mat;
+  double* PA = lq->work;  /* nxn x nx, then nxn x nu */
+  /* Quu = R + B'PB, Qux = S + B'PA, P_k starts as Q + A'PA */
+  ic_copy(nu * nu, s->R, s->Quu);
+  ic_copy(nu * nx, s->S, s->Qux);
+  ic_copy(nx * nx, s->Q, s->P);
+  if (next) {
+    int nxn = s->nxn;
+    double* PB = PA + nxn * (nx > 0 ? nx : 1);
+    ic_gemm(0, 0, nxn, nx, nxn, 1.0, next->P, nxn, s->A, nxn, 0.0, PA, nxn);
+    ic_gemm(0, 0, nxn, nu, nxn, 1.0, next->P, nxn, s->B, nxn, 0.0, PB, nxn);
+    ic_gemm(1, 0, nu, nu, nxn, 1.0, s->B, nxn, PB, nxn, 1.0, s->Quu, nu);
+    ic_gemm(1, 0, nu, nx, nxn, 1.0, s->B, nxn, PA, nxn, 1.0, s->Qux, nu);
+    ic_gemm(1, 0, nx, nx, nxn, 1.0, s->A, nxn, PA, nxn, 1.0, s->P, nx);
+  }
+  s->m = s->ne + (next ? next->mh : 0);
+  s->rank = 0;
+  if (s->m > 0) {
+    ic_stack_rows(s, next, lq->ld_rows, gx);
+    if (nu > 0) {
+      s->rank = ic_geqp3(nu, s->m, s->Fu, nu, s->perm, s->tau, lq->work, IC_RANK_TOL);
+      ic_orgqr(nu, s->rank, s->Fu, nu, s->tau, s->Qh, nu);
+      /* X12 = R11^-1 R12: r x (m - r), leading dimension nu */
+      for (j = 0; j < s->m - s->rank; ++j) {
+        for (i = 0; i < s->rank; ++i) s->X12[i + j * nu] = s->Fu[i + (s->rank + j) * nu];
+        ic_trsv_un(s->rank, s->Fu, nu, s->X12 + j * nu);
+      }
+    } else {
+      for (i = 0; i < s->m; ++i) s->perm[i] = i;
+    }
+    ic_propagate(s, gx, lq->work);
+  } else {
+    s->mh = 0;
+  }
+  free_u = nu - s->rank;
+  if (s->m == 0) {
+    /* no rows: the plain Riccati step, K = -Quu^-1 Qux */
+    ic_copy(nu * nu, s->Quu, s->Lyy);
+    if (nu > 0 && ic_potrf(nu, s->Lyy, nu)) return IC_NOT_CONVEX;
+    ic_copy(nu * nx, s->Qux, s->K);
+    ic_potrs_mat(nu, nx, s->Lyy, nu, s->K, nu);
+    for (i = 0; i < nu * nx; ++i) s->K[i] = -s->K[i];
+  } else {
+    /* K: u = Kx + k; the rows fix Q1'u = Ka x (Ka = -R11'^-1 (perm' Gx)[0:r]) */
+    double* G = lq->work;          /* nu x nx: Q1 Ka */
+    double* Ka = G + nu * (nx > 0 ? nx : 1);   /* r x nx */
+    double* Q2 = s->Qh + s->rank * nu;         /* nu x free_u */
+    double* T = Ka + (s->rank > 0 ? s->rank : 1) * (nx > 0 ? nx : 1);  /* nu x nx */
+    double* Qyx = T + nu * (nx > 0 ? nx : 1);  /* free_u x nx */
+    ic_fill(nu * nx, 0.0, G);
+    if (s->rank > 0) {
+      for (j = 0; j < nx; ++j) {
+        for (i = 0; i < s->rank; ++i) Ka[i + j * s->rank] = -gx[s->perm[i] + j * s->m];
+        ic_trsv_ut(s->rank, s->Fu, nu, Ka + j * s->rank);
+      }
+      ic_gemm(0, 0, nu, nx, s->rank, 1.0, s->Qh, nu, Ka, s->rank, 0.0, G, nu);
+    }
+    if (free_u > 0) {
+      /* Lyy = chol(Q2' Quu Q2) */
+      double* QQ = Qyx + free_u * (nx > 0 ? nx : 1);  /* nu x free_u */
+      ic_gemm(0, 0, nu, free_u, nu, 1.0, s->Quu, nu, Q2, nu, 0.0, QQ, nu);
+      ic_gemm(1, 0, free_u, free_u, nu, 1.0, Q2, nu, QQ, nu, 0.0, s->Lyy, free_u);
+      if (ic_potrf(free_u, s->Lyy, free_u)) return IC_NOT_CONVEX;
+      /* Qyx = Q2'(Quu G + Qux); K = G - Q2 Qyy^-1 Qyx */
+      ic_copy(nu * nx, s->Qux, T);
+      ic_gemm(0, 0, nu, nx, nu, 1.0, s->Quu, nu, G, nu, 1.0, T, nu);
+      ic_gemm(1, 0, free_u, nx, nu, 1.0, Q2, nu, T, nu, 0.0, Qyx, free_u);
+      ic_potrs_mat(free_u, nx, s->Lyy, free_u, Qyx, free_u);
+      ic_copy(nu * nx, G, s->K);
+      ic_gemm(0, 0, nu, nx, free_u, -1.0, Q2, nu, Qyx, free_u, 1.0, s->K, nu);
+    } else {
+      ic_copy(nu * nx, G, s->K);
+    }
+  }
+  /* P = Qxx + K'Quu K + K'Qux + Qux'K */
+  if (nu > 0 && nx > 0) {
+    double* QK = lq->work;  /* nu x nx */
+    ic_gemm(0, 0, nu, nx, nu, 1.0, s->Quu, nu, s->K, nu, 0.0, QK, nu);
+    ic_gemm(1, 0, nx, nx, nu, 1.0, s->K, nu, QK, nu, 1.0, s->P, nx);
+    ic_gemm(1, 0, nx, nx, nu, 1.0, s->K, nu, s->Qux, nu, 1.0, s->P, nx);
+    ic_gemm(1, 0, nx, nx, nu, 1.0, s->Qux, nu, s->K, nu, 1.0, s->P, nx);
+  }
+  ic_symmetrize(nx, s->P, nx);
+  return IC_OK;
+}
+
+/* The x_0 problem's matrices: QR of H_0' and the Cholesky factor of Q2' P_0 Q2. */
+IC_STATIC int ic_factor_initial(ic_lq* lq) {
+  ic_lq_stage* s = &lq->stages[0];
+  int nx = s->nx, mh = s->mh, free_x, i;
+  double* Q2;
+  lq->rank0 = 0;
+  if (mh > 0) {
+    for (i = 0; i < mh; ++i) {
+      int j;
+      for (j = 0; j < nx; ++j) lq->F0[j + i * nx] = s->H[i + j * nx];
+    }
+    lq->rank0 = ic_geqp3(nx, mh, lq->F0, nx, lq->perm0, lq->tau0, lq->work, IC_RANK_TOL);
+  }
+  ic_orgqr(nx, lq->rank0, lq->F0, nx, lq->tau0, lq->Q0, nx);
+  free_x = nx - lq->rank0;
+  Q2 = lq->Q0 + lq->rank0 * nx;
+  if (free_x > 0) {
+    double* PQ = lq->work;
+    ic_gemm(0, 0, nx, free_x, nx, 1.0, s->P, nx, Q2, nx, 0.0, PQ, nx);
+    ic_gemm(1, 0, free_x, free_x, nx, 1.0, Q2, nx, PQ, nx, 0.0, lq->L0, free_x);
+    if (ic_potrf(free_x, lq->L0, free_x)) return IC_NOT_CONVEX;
+  }
+  return IC_OK;
+}
+
+IC_STATIC int ic_lq_factor(ic_lq* lq) {
+  int k, status;
+  for (k = lq->N; k >= 0; --k) {
+    if ((status = ic_factor_stage(lq, k)) != IC_OK) return status;
+  }
+  return ic_factor_initial(lq);
+}
+
+/* ---- solve: the vectors, backward, then forward ---- */
+
+IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
+  ic_lq_stage* s = &lq->stages[k];
+  const ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
+  int nu = s->nu, nx = s->nx, m = s->m, r = s->rank, free_u = nu - r, i, j;
+  double* c = lq->work;              /* nxn: P b + p of the next stage */
+  double* qx = c + (next ? s->nxn : 0) + 1;  /* nx */
+  double* t = qx + nx + 1;           /* nu */
+  ic_copy(nu, s->r, s->qu);
+  ic_copy(nx, s->q, qx);
+  if (next) {
+    ic_copy(s->nxn, next->p, c);
+    ic_gemv_n(s->nxn, s->nxn, 1.0, next->P, s->nxn, s->b, 1.0, c);
+    ic_gemv_t(s->nxn, nu, 1.0, s->B, s->nxn, c, 1.0, s->qu);
+    ic_gemv_t(s->nxn, nx, 1.0, s->A, s->nxn, c, 1.0, qx);
+  }
+  ic_fill(nu, 0.0, s->k);
+  if (m > 0) {
+    /* g = [e; H b + h] */
+    ic_copy(s->ne, s->e, s->g);
+    if (next && next->mh > 0) {
+      ic_copy(next->mh, next->h, s->g + s->ne);
+      ic_gemv_n(next->mh, s->nxn, 1.0, next->H, next->nx, s->b, 1.0, s->g + s->ne);
+    }
+    /* ka = -R11'^-1 (perm' g)[0:r]; k = Q1 ka */
+    for (i = 0; i < r; ++i) t[i] = -s->g[s->perm[i]];
+    ic_trsv_ut(r, s->Fu, nu, t);
+    ic_gemv_n(nu, r, 1.0, s->Qh, nu, t, 0.0, s->k);
+    /* the propagated rows' right-hand side, W' g, compressed */
+    for (i = 0; i < m - r; ++i) {
+      double v = s->g[s->perm[r + i]];
+      for (j = 0; j < r; ++j) v -= s->X12[j + i * nu] * s->g[s->perm[j]];
+      s->hfull[i] = v;
+    }
+    if (nx == 0 || s->mh == 0) {
+      /* every propagated row must hold by itself */
+      double scale = 1.0 + ic_norm_inf(m, s->g);
+      for (i = 0; i < m - r; ++i) {
+        if (fabs(s->hfull[i]) > IC_CONSISTENCY_TOL * scale) return IC_INCONSISTENT;
+      }
+    } else {
+      double scale = 1.0 + ic_norm_inf(m, s->g);
+      for (i = 0; i < s->mh; ++i) s->h[i] = s->hfull[s->perm_h[i]];
+      for (j = 0; j < m - r - s->mh; ++j) {
+        double v = s->hfull[s->perm_h[s->mh + j]];
+        for (i = 0; i < s->mh; ++i) v -= s->C3[i + j * nx] * s->h[i];
+        if (fabs(v) > IC_CONSISTENCY_TOL * scale) return IC_INCONSISTENT;
+      }
+    }
+  }
+  if (m == 0) {
+    ic_copy(nu, s->qu, s->k);
+    ic_potrs(nu, s->Lyy, nu, s->k);
+    for (i = 0; i < nu; ++i) s->k[i] = -s->k[i];
+  } else if (free_u > 0) {
+    /* y = -Qyy^-1 Q2'(Quu k + qu); k += Q2 y */
+    double* Q2 = s->Qh + r * nu;
+    double* y = t + nu + 1;
+    ic_copy(nu, s->qu, t);
+    ic_gemv_n(nu, nu, 1.0, s->Quu, nu, s->k, 1.0, t);
+    ic_gemv_t(nu, free_u, -1.0, Q2, nu, t, 0.0, y);
+    ic_potrs(free_u, s->Lyy, free_u, y);
+    ic_gemv_n(nu, free_u, 1.0, Q2, nu, y, 1.0, s->k);
+  }
+  /* p = qx + K'(Quu k + qu) + Qux' k */
+  ic_copy(nx, qx, s->p);
+  if (nu > 0) {
+    ic_copy(nu, s->qu, t);
+    ic_gemv_n(nu, nu, 1.0, s->Quu, nu, s->k, 1.0, t);
+    ic_gemv_t(nu, nx, 1.0, s->K, nu, t, 1.0, s->p);
+    ic_gemv_t(nu, nx, 1.0, s->Qux, nu, s->k, 1.0, s->p);
+  }
+  return IC_OK;
+}
+
+/* x_0 = Q1 a + Q2 y: the rows fix a, the cost-to-go chooses y; nu_0 from the stationarity */
+IC_STATIC int ic_solve_initial(ic_lq* lq) {
+  ic_lq_stage* s = &lq->stages[0];
+  int nx = s->nx, r = lq->rank0, free_x = nx - r, i, j, mh = s->mh;
+  double* a = lq->work;
+  double* y = a + nx + 1;
+  double* t = y + nx + 1;
+  ic_fill(nx, 0.0, s->x);
+  for (i = 0; i < r; ++i) a[i] = -s->h[lq->perm0[i]];
+  ic_trsv_ut(r, lq->F0, nx, a);
+  ic_gemv_n(nx, r, 1.0, lq->Q0, nx, a, 0.0, s->x);
+  if (mh > r) {  /* rows beyond the rank must hold (the propagation kept independent ones) */
+    double scale = 1.0 + ic_norm_inf(mh, s->h);
+    for (j = r; j < mh; ++j) {
+      double v = s->h[lq->perm0[j]];
+      for (i = 0; i < nx; ++i) v += s->H[lq->perm0[j] + i * nx] * s->x[i];
+      if (fabs(v) > IC_CONSISTENCY_TOL * scale) return IC_INCONSISTENT;
+    }
+  }
+  if (free_x > 0) {
+    double* Q2 = lq->Q0 + r * nx;
+    ic_copy(nx, s->p, t);
+    ic_gemv_n(nx, nx, 1.0, s->P, nx, s->x, 1.0, t);
+    ic_gemv_t(nx, free_x, -1.0, Q2, nx, t, 0.0, y);
+    ic_potrs(free_x, lq->L0, free_x, y);
+    ic_gemv_n(nx, free_x, 1.0, Q2, nx, y, 1.0, s->x);
+  }
+  /* H_0' nu_0 = -(P x + p): nu_0 = perm0 [R11^-1 Q1' (-(P x + p)); 0] */
+  if (mh > 0) {
+    ic_copy(nx, s->p, t);
+    ic_gemv_n(nx, nx, 1.0, s->P, nx, s->x, 1.0, t);
+    ic_gemv_t(nx, r, -1.0, lq->Q0, nx, t, 0.0, y);
+    ic_trsv_un(r, lq->F0, nx, y);
+    ic_fill(mh, 0.0, s->nu_h);
+    for (i = 0; i < r; ++i) s->nu_h[lq->perm0[i]] = y[i];
+  }
+  return IC_OK;
+}
+
+/* The multipliers of stage k's stacked rows from the u-stationarity and the multipliers of
+ * the rows it propagated (nu_h, known from the stage before): mu (own rows) and the next
+ * stage's nu_h. */
+IC_STATIC void ic_stage_multipliers(ic_lq* lq, int k) {
+  ic_lq_stage* s = &lq->stages[k];
+  ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
+  int nu = s->nu, m = s->m, r = s->rank, i, j;
+  double* grad = lq->work;        /* nu */
+  double* a = grad + nu + 1;      /* r */
+  double* mut = a + nu + 1;       /* m: the stacked rows' multipliers, in their own order */
+  double* nfull = mut + m + 1;    /* m - r */
+  if (m == 0) return;
+  /* grad_u = Quu u + Qux x + qu; mu_p = perm [R11^-1 Q1' (-grad_u); 0] */
+  ic_copy(nu, s->qu, grad);
+  ic_gemv_n(nu, nu, 1.0, s->Quu, nu, s->u, 1.0, grad);
+  ic_gemv_n(nu, s->nx, 1.0, s->Qux, nu, s->x, 1.0, grad);
+  ic_gemv_t(nu, r, -1.0, s->Qh, nu, grad, 0.0, a);
+  ic_trsv_un(r, s->Fu, nu, a);
+  ic_fill(m, 0.0, mut);
+  for (i = 0; i < r; ++i) mut[s->perm[i]] = a[i];
+  /* + W nu_full, W = perm [-X12; I]: the kept propagated rows carry nu_h, the others none */
+  ic_fill(m - r, 0.0, nfull);
+  if (s->nx > 0) for (i = 0; i < s->mh; ++i) nfull[s->perm_h[i]] = s->nu_h[i];
+  for (i = 0; i < m - r; ++i) {
+    mut[s->perm[r + i]] += nfull[i];
+    for (j = 0; j < r; ++j) mut[s->perm[j]] -= s->X12[j + i * nu] * nfull[i];
+  }
+  ic_copy(s->ne, mut, s->mu);
+  if (next) ic_copy(next->mh, mut + s->ne, next->nu_h);
+}
+
+IC_STATIC int ic_lq_solve(ic_lq* lq) {
+  int k, status;
+  for (k = lq->N; k >= 0; --k) {
+    if ((status = ic_solve_stage(lq, k)) != IC_OK) return status;
+  }
+  if ((status = ic_solve_initial(lq)) != IC_OK) return status;
+  for (k = 0; k <= lq->N; ++k) {
+    ic_lq_stage* s = &lq->stages[k];
+    ic_copy(s->nu, s->k, s->u);
+    ic_gemv_n(s->nu, s->nx, 1.0, s->K, s->nu, s->x, 1.0, s->u);
+    ic_stage_multipliers(lq, k);
+    if (k < lq->N) {
+      ic_lq_stage* n = &lq->stages[k + 1];
+      ic_copy(s->nxn, s->b, n->x);
+      ic_gemv_n(s->nxn, s->nx, 1.0, s->A, s->nxn, s->x, 1.0, n->x);
+      ic_gemv_n(s->nxn, s->nu, 1.0, s->B, s->nxn, s->u, 1.0, n->x);
+    }
+  }
+  /* costates from the x-stationarity: lam_k = Q x + S'u + q + A'lam_{k+1} + Ex' mu */
+  for (k = lq->N; k >= 0; --k) {
+    ic_lq_stage* s = &lq->stages[k];
+    ic_copy(s->nx, s->q, s->lam);
+    ic_gemv_n(s->nx, s->nx, 1.0, s->Q, s->nx, s->x, 1.0, s->lam);
+    ic_gemv_t(s->nu, s->nx, 1.0, s->S, s->nu, s->u, 1.0, s->lam);
+    if (k < lq->N) ic_gemv_t(s->nxn, s->nx, 1.0, s->A, s->nxn, lq->stages[k + 1].lam, 1.0,
+                             s->lam);
+    ic_gemv_t(s->ne, s->nx, 1.0, s->Ex, lq->ld_rows, s->mu, 1.0, s->lam);
+  }
+  return IC_OK;
+}
+
+/* ---- memory: every array of the recursion, cut from one caller-owned block ---- */
+
+typedef struct {
+  double* d;
+  int nd, capd;
+  int* i;
+  int ni, capi;
+  int failed;
+} ic_arena;
+
+IC_STATIC double* ic_take(ic_arena* a, int n) {
+  double* p;
+  if (n < 1) n = 1;
+  if (a->nd + n > a->capd) {
+    a->failed = 1;
+    return a->d;
+  }
+  p = a->d + a->nd;
+  a->nd += n;
+  return p;
+}
+
+IC_STATIC int* ic_take_int(ic_arena* a, int n) {
+  int* p;
+  if (n < 1) n = 1;
+  if (a->ni + n > a->capi) {
+    a->failed = 1;
+    return a->i;
+  }
+  p = a->i + a->ni;
+  a->ni += n;
+  return p;
+}
+
+/* Lay out the recursion's memory for stages with sizes nx[k], nu[k] (nx[k+1] is the next
+ * stage's) and at most ne_max own rows each. Returns 0, or -1 when the arena is too small. */
+IC_STATIC int ic_lq_setup(ic_lq* lq, int N, const int* nx, const int* nu, int ne_max,
+                       ic_lq_stage* stages, ic_arena* a) {
+  int k, nx_max = 0, nu_max = 0, m_max;
+  for (k = 0; k <= N; ++k) {
+    if (nx[k] > nx_max) nx_max = nx[k];
+    if (nu[k] > nu_max) nu_max = nu[k];
+  }
+  m_max = ne_max + nx_max;
+  lq->N = N;
+  lq->ld_rows = ne_max > 0 ? ne_max : 1;
+  lq->stages = stages;
+  for (k = 0; k <= N; ++k) {
+    ic_lq_stage* s = &stages[k];
+    int n = nx[k], u = nu[k], nn = k < N ? nx[k + 1] : 0, m = ne_max + nn;
+    s->nx = n;
+    s->nu = u;
+    s->nxn = nn;
+    s->ne = 0;
+    s->R = ic_take(a, u * u);
+    s->S = ic_take(a, u * n);
+    s->Q = ic_take(a, n * n);
+    s->A = ic_take(a, nn * n);
+    s->B = ic_take(a, nn * u);
+    s->r = ic_take(a, u);
+    s->q = ic_take(a, n);
+    s->b = ic_take(a, nn);
+    s->Eu = ic_take(a, lq->ld_rows * u);
+    s->Ex = ic_take(a, lq->ld_rows * n);
+    s->e = ic_take(a, ne_max);
+    s->Quu = ic_take(a, u * u);
+    s->Qux = ic_take(a, u * n);
+    s->K = ic_take(a, u * n);
+    s->P = ic_take(a, n * n);
+    s->Lyy = ic_take(a, u * u);
+    s->Fu = ic_take(a, u * m);
+    s->tau = ic_take(a, u + 1);
+    s->Qh = ic_take(a, u * u);
+    s->X12 = ic_take(a, u * m);
+    s->H = ic_take(a, n * n);
+    s->C3 = ic_take(a, n * m);
+    s->perm = ic_take_int(a, m);
+    s->perm_h = ic_take_int(a, m);
+    s->k = ic_take(a, u);
+    s->p = ic_take(a, n);
+    s->h = ic_take(a, n);
+    s->qu = ic_take(a, u);
+    s->g = ic_take(a, m);
+    s->hfull = ic_take(a, m);
+    s->u = ic_take(a, u);
+    s->x = ic_take(a, n);
+    s->lam = ic_take(a, n);
+    s->mu = ic_take(a, ne_max);
+    s->nu_h = ic_take(a, n);
+    s->mh = 0;
+  }
+  lq->work = ic_take(a, 6 * (m_max + nx_max + nu_max) * (nx_max + nu_max + 2) + 64);
+  lq->work_mat = ic_take(a, (m_max + 1) * (nx_max + nu_max + 1));
+  lq->F0 = ic_take(a, nx_max * nx_max);
+  lq->tau0 = ic_take(a, nx_max + 1);
+  lq->Q0 = ic_take(a, nx_max * nx_max);
+  lq->L0 = ic_take(a, nx_max * nx_max);
+  lq->perm0 = ic_take_int(a, nx_max);
+  return a->failed ? -1 : 0;
+}

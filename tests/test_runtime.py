@@ -1,0 +1,120 @@
+"""Stage: export, the hand-written C runtime, unit-tested on its own (strict flags, ASan,
+UBSan): the generalized Riccati recursion against dense KKT solves with numpy."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from runtime_problems import (
+    compile_program,
+    dense_lq,
+    lq_input,
+    parse_output,
+    random_lq,
+)
+
+from conftest import ROOT
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+C_RUNTIME_TESTS = ROOT / "tests" / "c" / "runtime"
+
+
+@pytest.fixture(scope="module")
+def lq_program(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return compile_program(C_RUNTIME_TESTS / "lq_check.c",
+                           tmp_path_factory.mktemp("runtime") / "lq_check")
+
+
+def run_lq(program: Path, stages) -> tuple[str, dict]:
+    result = subprocess.run([str(program)], input=lq_input(stages), capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    return parse_output(result.stdout)
+
+
+def assert_same(c: dict, dense: dict, keys=("u", "x", "lam", "mu"), tol: float = 1e-8) -> None:
+    for key in keys:
+        for k, (got, want) in enumerate(zip(c[key], dense[key], strict=True)):
+            scale = 1 + np.abs(want).max(initial=0)
+            np.testing.assert_allclose(got, want, atol=tol * scale, err_msg=f"{key}[{k}]")
+
+
+CASES = [  # N, nx, nu, rows per stage, terminal rows, x0 fixed
+    (1, 1, 1, [0, 0], 0, True),
+    (5, 2, 1, [0] * 6, 0, True),
+    (8, 3, 2, [0] * 9, 3, True),          # terminal rows propagated over several stages
+    (6, 4, 1, [0] * 7, 4, True),          # a full terminal state, one control per stage
+    (6, 3, 3, [1, 2, 0, 3, 0, 1, 0], 0, True),  # rows the stage's u can satisfy
+    (7, 2, 2, [0, 1, 0, 0, 1, 0, 0, 0], 2, False),  # x_0 free
+    (10, 4, 2, [2, 0, 1, 0, 2, 0, 1, 0, 0, 1, 0], 1, True),
+    (3, 5, 0, [0, 0, 0, 0], 0, True),     # no controls at all
+]
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"N{c[0]}-nx{c[1]}-nu{c[2]}" for c in CASES])
+@pytest.mark.parametrize("seed", range(4))
+def test_riccati_equals_the_dense_kkt_solve(lq_program: Path, case, seed: int) -> None:
+    N, nx, nu, rows, terminal, fixed = case
+    rng = np.random.default_rng(1000 * seed + N)
+    stages = random_lq(rng, N, nx, nu, rows, terminal, fixed)
+    dense = dense_lq(stages)
+    if dense["residual"][0] > 1e-6:
+        pytest.skip("the random rows happen to be inconsistent")
+    status, c = run_lq(lq_program, stages)
+    assert status == "0"
+    assert_same(c, dense)
+
+
+def test_dependent_consistent_rows_are_found_and_solved(lq_program: Path) -> None:
+    rng = np.random.default_rng(7)
+    stages = random_lq(rng, 6, 3, 1, [0] * 7, 2, True)
+    last = stages[-1]  # the terminal rows twice, and their sum: consistent, dependent
+    last.Ex = np.vstack([last.Ex, last.Ex, last.Ex.sum(axis=0)])
+    last.Eu = np.zeros((last.Ex.shape[0], 0))
+    last.e = np.concatenate([last.e, last.e, [last.e.sum()]])
+    dense = dense_lq(stages)
+    status, c = run_lq(lq_program, stages)
+    assert status == "0"
+    assert_same(c, dense, keys=("u", "x"))  # the multipliers are not unique
+
+
+def test_inconsistent_rows_are_reported(lq_program: Path) -> None:
+    rng = np.random.default_rng(8)
+    stages = random_lq(rng, 4, 2, 1, [0] * 5, 0, True)
+    last = stages[-1]  # x_N[0] = 1 and x_N[0] = 2
+    last.Ex = np.array([[1.0, 0.0], [1.0, 0.0]])
+    last.Eu = np.zeros((2, 0))
+    last.e = np.array([-1.0, -2.0])
+    status, _ = run_lq(lq_program, stages)
+    assert status == "2"
+
+
+def test_an_unreachable_terminal_state_is_inconsistent(lq_program: Path) -> None:
+    """Two steps of one control cannot reach any 4-dimensional state from a fixed x_0."""
+    rng = np.random.default_rng(9)
+    stages = random_lq(rng, 2, 4, 1, [0] * 3, 4, True)
+    status, _ = run_lq(lq_program, stages)
+    assert status == "2"
+
+
+def test_a_nonconvex_stage_is_reported(lq_program: Path) -> None:
+    rng = np.random.default_rng(10)
+    stages = random_lq(rng, 3, 2, 1, [0] * 4, 0, True)
+    stages[1].R = np.array([[-5.0]])
+    status, _ = run_lq(lq_program, stages)
+    assert status == "1"
+
+
+def test_the_runtime_compiles_strictly_as_c_and_as_cpp(tmp_path: Path) -> None:
+    if shutil.which("c++") is None:
+        pytest.skip("no C++ compiler")
+    source = C_RUNTIME_TESTS / "lq_check.c"
+    for compiler, flags in (("cc", ["-std=c99"]), ("c++", ["-x", "c++"])):
+        result = subprocess.run([compiler, *flags, "-Wall", "-Wextra", "-pedantic", "-Werror",
+                                 f"-I{ROOT / 'impactc' / 'export' / 'runtime'}",
+                                 "-fsyntax-only", str(source)], capture_output=True, text=True)
+        assert result.returncode == 0, (compiler, result.stderr)
