@@ -1,5 +1,6 @@
 """Stage: export, the hand-written C runtime, unit-tested on its own (strict flags, ASan,
-UBSan): the generalized Riccati recursion against dense KKT solves with numpy."""
+UBSan): the generalized Riccati recursion against dense KKT solves with numpy, the QP solver
+against clarabel and piqp."""
 
 from __future__ import annotations
 
@@ -12,9 +13,16 @@ import pytest
 from runtime_problems import (
     compile_program,
     dense_lq,
+    dense_qp,
     lq_input,
     parse_output,
+    parse_qp_output,
+    qp_input,
+    qp_stationarity,
     random_lq,
+    random_qp,
+    solve_clarabel,
+    solve_piqp,
 )
 
 from conftest import ROOT
@@ -118,3 +126,85 @@ def test_the_runtime_compiles_strictly_as_c_and_as_cpp(tmp_path: Path) -> None:
                                  f"-I{ROOT / 'impactc' / 'export' / 'runtime'}",
                                  "-fsyntax-only", str(source)], capture_output=True, text=True)
         assert result.returncode == 0, (compiler, result.stderr)
+
+
+@pytest.fixture(scope="module")
+def qp_program(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return compile_program(C_RUNTIME_TESTS / "qp_check.c",
+                           tmp_path_factory.mktemp("runtime") / "qp_check")
+
+
+def run_qp(program: Path, stages) -> dict:
+    result = subprocess.run([str(program)], input=qp_input(stages), capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    return parse_qp_output(result.stdout)
+
+
+def c_vectors(solve: dict, stages) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    z = np.concatenate([np.concatenate([u, x]) for u, x in zip(solve["u"], solve["x"],
+                                                              strict=True)])
+    dyn = np.concatenate(solve["lam"][1:])
+    mu = np.concatenate(solve["mu"])
+    return z, dyn, mu
+
+
+QP_CASES = [  # N, nx, nu, ng, width, terminal rows, x0 fixed
+    (5, 2, 1, 0, 0.3, 0, True),
+    (10, 2, 1, 1, 0.2, 0, True),
+    (8, 4, 2, 2, 0.3, 0, True),
+    (12, 3, 1, 1, 0.5, 2, True),
+    (6, 3, 3, 0, 0.1, 0, False),
+    (15, 4, 1, 2, 0.3, 1, True),
+    (20, 2, 2, 1, 0.05, 0, True),    # almost everything active
+]
+
+
+@pytest.mark.parametrize("case", QP_CASES,
+                         ids=[f"N{c[0]}-nx{c[1]}-nu{c[2]}-ng{c[3]}" for c in QP_CASES])
+@pytest.mark.parametrize("seed", range(5))
+def test_qp_equals_clarabel_and_piqp(qp_program: Path, case, seed: int) -> None:
+    N, nx, nu, ng, width, terminal, fixed = case
+    rng = np.random.default_rng(7000 + 100 * seed + N)
+    stages = random_qp(rng, N, nx, nu, ng, width, terminal, fixed)
+    dense = dense_qp(stages)
+    refs = [solve_clarabel(dense), solve_piqp(dense)]
+    if any(r["status"] != "Solved" for r in refs):
+        assert all(r["status"] != "Solved" for r in refs), [r["status"] for r in refs]
+        solves = run_qp(qp_program, stages)
+        assert solves["cold"]["status"] == 2, "an infeasible QP must be reported so"
+        return
+    for ref in refs:  # the references' multipliers, in our convention, satisfy the KKT
+        assert qp_stationarity(dense, ref["x"], ref["dyn"], ref["mu"]) < 1e-7
+    # where the references disagree, neither is trusted beyond their disagreement
+    spread = {key: np.abs(refs[0][key] - refs[1][key]).max() for key in ("x", "dyn", "mu")}
+    solves = run_qp(qp_program, stages)
+    for label in ("cold", "warm"):
+        solve = solves[label]
+        assert solve["status"] == 0, (label, solve["status"])
+        z, dyn, mu = c_vectors(solve, stages)
+        assert qp_stationarity(dense, z, dyn, mu) < 1e-9
+        assert np.all(dense.J @ z >= dense.lb - 1e-9) and np.all(dense.J @ z <= dense.ub + 1e-9)
+        for ref in refs:
+            scale = 1 + np.abs(ref["mu"]).max()
+            np.testing.assert_allclose(z, ref["x"], atol=1e-8 * (1 + np.abs(ref["x"]).max())
+                                       + spread["x"])
+            np.testing.assert_allclose(dyn, ref["dyn"], atol=1e-8 * scale + spread["dyn"])
+            np.testing.assert_allclose(mu, ref["mu"], atol=1e-8 * scale + spread["mu"])
+    assert solves["warm"]["ipm"] == 0 and solves["warm"]["as"] == 1  # one recursion, verified
+
+
+def test_qp_with_crossed_bounds_is_infeasible(qp_program: Path) -> None:
+    stages = random_qp(np.random.default_rng(1), 4, 2, 1, 0)
+    stages[2].lb[0], stages[2].ub[0] = 1.0, -1.0
+    assert run_qp(qp_program, stages)["cold"]["status"] == 2
+
+
+def test_qp_with_an_unreachable_target_is_infeasible(qp_program: Path) -> None:
+    """|u| <= 0.01 cannot bring x_N to 5 from a fixed x_0."""
+    rng = np.random.default_rng(2)
+    stages = random_qp(rng, 5, 2, 1, 0, width=0.01, terminal=2)
+    stages[-1].lb[-2:] = stages[-1].ub[-2:] = 5.0
+    dense = dense_qp(stages)
+    assert solve_clarabel(dense)["status"] != "Solved"
+    assert run_qp(qp_program, stages)["cold"]["status"] == 2

@@ -1,0 +1,673 @@
+/* impactc runtime: a structure-exploiting QP solver over the generalized Riccati recursion.
+ *
+ *   minimize   sum_k 1/2 [u;x]' [R S; S' Q] [u;x] + r'u + q'x
+ *   subject to x_{k+1} = A_k x_k + B_k u_k + b_k
+ *              lbu <= u_k <= ubu,  lbx <= x_k <= ubx,  lg <= D u_k + C x_k <= ug
+ *
+ * Every bound and row is an "entry" of its stage (u's bounds, x's, then the rows); one whose
+ * bounds are equal is an equality and goes to the recursion exactly. The inequalities are
+ * solved by either
+ *   - the active set: the entries of a guessed active set become equalities, one recursion
+ *     solves the problem exactly, and the signs of the multipliers and the other entries'
+ *     feasibility verify it (a primal-dual active-set update if not, a few times). From the last
+ *     solution's active set, as in a warm closed loop, this is one or two recursions;
+ *   - a primal-dual interior-point method (Mehrotra's predictor-corrector: one factorization,
+ *     two solves per iteration) when the active set is not known, whose solution is then
+ *     polished by the active set it identifies.
+ * Multipliers follow CasADi's convention: positive at an upper bound, negative at a lower. */
+
+enum {
+  IC_QP_SOLVED = 0, IC_QP_MAX_ITER = 1, IC_QP_INFEASIBLE = 2, IC_QP_NOT_CONVEX = 3,
+  IC_QP_NOT_FINITE = 4
+};
+/* what an entry is: bounded below, above, both, or an equality */
+#define IC_HAS_LOWER 1
+#define IC_HAS_UPPER 2
+#define IC_IS_EQUAL 4
+/* an active set entry: inactive, at its lower bound, at its upper bound */
+#define IC_AT_LOWER 1
+#define IC_AT_UPPER 2
+
+typedef struct {
+  int nx, nu, nxn, ng, nc;              /* nc = nu + nx + ng entries */
+  double *R, *S, *Q, *r, *q, *A, *B, *b;
+  double *lb, *ub;                      /* bounds of every entry: u's, x's, the rows' */
+  double *D, *C;                        /* the rows: ng x nu, ng x nx (leading dimension ng) */
+  /* the solution: primal, the costate of x_k, the multiplier of every entry */
+  double *u, *x, *lam, *mu;
+  /* the interior point's per-entry state */
+  double *y, *tl, *tu, *zl, *zu, *dtl, *dtu, *dzl, *dzu, *wrk;
+  double *du, *dx, *dlam, *dnu, *nu_eq;
+  int *kind, *active;
+} ic_qp_stage;
+
+typedef struct {
+  int N;
+  ic_qp_stage* stages;
+  ic_lq lq;
+  /* options */
+  int max_iter, max_active_set;
+  double tol;
+  /* statistics of the last solve */
+  int iterations, active_set_iterations, used_ipm;
+} ic_qp;
+
+IC_STATIC double ic_entry_value(const ic_qp_stage* s, int c, const double* u, const double* x) {
+  int j;
+  double v;
+  if (c < s->nu) return u[c];
+  if (c < s->nu + s->nx) return x[c - s->nu];
+  c -= s->nu + s->nx;
+  v = 0.0;
+  for (j = 0; j < s->nu; ++j) v += s->D[c + j * s->ng] * u[j];
+  for (j = 0; j < s->nx; ++j) v += s->C[c + j * s->ng] * x[j];
+  return v;
+}
+
+/* g_u += w * d(entry)/du, g_x += w * d(entry)/dx */
+IC_STATIC void ic_entry_add(const ic_qp_stage* s, int c, double w, double* gu, double* gx) {
+  int j;
+  if (c < s->nu) {
+    gu[c] += w;
+    return;
+  }
+  if (c < s->nu + s->nx) {
+    gx[c - s->nu] += w;
+    return;
+  }
+  c -= s->nu + s->nx;
+  for (j = 0; j < s->nu; ++j) gu[j] += w * s->D[c + j * s->ng];
+  for (j = 0; j < s->nx; ++j) gx[j] += w * s->C[c + j * s->ng];
+}
+
+/* the recursion's Hessian blocks += w * J_c' J_c */
+IC_STATIC void ic_entry_add_hessian(const ic_qp_stage* s, int c, double w, ic_lq_stage* l) {
+  int i, j, nu = s->nu, nx = s->nx, ng = s->ng;
+  if (c < nu) {
+    l->R[c + c * nu] += w;
+    return;
+  }
+  if (c < nu + nx) {
+    l->Q[(c - nu) + (c - nu) * nx] += w;
+    return;
+  }
+  c -= nu + nx;
+  for (j = 0; j < nu; ++j) {
+    double dj = w * s->D[c + j * ng];
+    for (i = 0; i < nu; ++i) l->R[i + j * nu] += s->D[c + i * ng] * dj;
+  }
+  for (j = 0; j < nx; ++j) {
+    double cj = w * s->C[c + j * ng];
+    for (i = 0; i < nu; ++i) l->S[i + j * nu] += s->D[c + i * ng] * cj;
+    for (i = 0; i < nx; ++i) l->Q[i + j * nx] += s->C[c + i * ng] * cj;
+  }
+}
+
+/* row `row` of the recursion's equality rows = J_c (its right-hand side is set apart) */
+IC_STATIC void ic_entry_row(const ic_qp_stage* s, int c, ic_lq_stage* l, int ld, int row) {
+  int j, nu = s->nu, nx = s->nx;
+  for (j = 0; j < nu; ++j) l->Eu[row + j * ld] = 0.0;
+  for (j = 0; j < nx; ++j) l->Ex[row + j * ld] = 0.0;
+  if (c < nu) {
+    l->Eu[row + c * ld] = 1.0;
+  } else if (c < nu + nx) {
+    l->Ex[row + (c - nu) * ld] = 1.0;
+  } else {
+    c -= nu + nx;
+    for (j = 0; j < nu; ++j) l->Eu[row + j * ld] = s->D[c + j * s->ng];
+    for (j = 0; j < nx; ++j) l->Ex[row + j * ld] = s->C[c + j * s->ng];
+  }
+}
+
+/* Classify the entries by their bounds; crossed bounds make the problem infeasible. */
+IC_STATIC int ic_qp_classify(ic_qp* qp) {
+  int k, c;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    for (c = 0; c < s->nc; ++c) {
+      double lo = s->lb[c], hi = s->ub[c];
+      int kind = 0;
+      if (lo != lo || hi != hi) return IC_QP_NOT_FINITE;
+      if (lo > hi) return IC_QP_INFEASIBLE;
+      if (lo == hi) kind = IC_IS_EQUAL;
+      else {
+        if (lo > -HUGE_VAL) kind |= IC_HAS_LOWER;
+        if (hi < HUGE_VAL) kind |= IC_HAS_UPPER;
+      }
+      s->kind[c] = kind;
+    }
+  }
+  return IC_QP_SOLVED;
+}
+
+/* The QP's matrices into the recursion; Hessian terms of the interior point (weights sig)
+ * and the equality rows of the active set (or the true equalities only). */
+IC_STATIC void ic_qp_load_matrices(ic_qp* qp, int use_active, int use_barrier) {
+  int k, c;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    ic_lq_stage* l = &qp->lq.stages[k];
+    ic_copy(s->nu * s->nu, s->R, l->R);
+    ic_copy(s->nu * s->nx, s->S, l->S);
+    ic_copy(s->nx * s->nx, s->Q, l->Q);
+    if (k < qp->N) {
+      ic_copy(s->nxn * s->nx, s->A, l->A);
+      ic_copy(s->nxn * s->nu, s->B, l->B);
+    }
+    l->ne = 0;
+    for (c = 0; c < s->nc; ++c) {
+      int kind = s->kind[c];
+      if (kind & IC_IS_EQUAL || (use_active && s->active[c])) {
+        ic_entry_row(s, c, l, qp->lq.ld_rows, l->ne);
+        ++l->ne;
+      } else if (use_barrier && kind) {
+        double w = 0.0;
+        if (kind & IC_HAS_LOWER) w += s->zl[c] / s->tl[c];
+        if (kind & IC_HAS_UPPER) w += s->zu[c] / s->tu[c];
+        ic_entry_add_hessian(s, c, w, l);
+      }
+    }
+  }
+}
+
+/* ---- the active set ---- */
+
+/* Solve with the active entries as equalities (no barrier): the exact solution if the
+ * active set is right. The primal and multipliers go to the stages. */
+IC_STATIC int ic_qp_solve_active(ic_qp* qp) {
+  int k, c, status;
+  ic_qp_load_matrices(qp, 1, 0);
+  if ((status = ic_lq_factor(&qp->lq)) != IC_OK) {
+    return status == IC_NOT_CONVEX ? IC_QP_NOT_CONVEX : IC_QP_INFEASIBLE;
+  }
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    ic_lq_stage* l = &qp->lq.stages[k];
+    int row = 0;
+    ic_copy(s->nu, s->r, l->r);
+    ic_copy(s->nx, s->q, l->q);
+    if (k < qp->N) ic_copy(s->nxn, s->b, l->b);
+    for (c = 0; c < s->nc; ++c) {
+      if (s->kind[c] & IC_IS_EQUAL) l->e[row++] = -s->lb[c];
+      else if (s->active[c]) l->e[row++] = -(s->active[c] == IC_AT_LOWER ? s->lb[c] : s->ub[c]);
+    }
+  }
+  if ((status = ic_lq_solve(&qp->lq)) != IC_OK) return IC_QP_INFEASIBLE;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    ic_lq_stage* l = &qp->lq.stages[k];
+    int row = 0;
+    ic_copy(s->nu, l->u, s->u);
+    ic_copy(s->nx, l->x, s->x);
+    ic_copy(s->nx, l->lam, s->lam);
+    for (c = 0; c < s->nc; ++c) {
+      s->mu[c] = (s->kind[c] & IC_IS_EQUAL || s->active[c]) ? l->mu[row++] : 0.0;
+    }
+  }
+  return IC_QP_SOLVED;
+}
+
+/* Is the solution of the active set optimal (feasible, multipliers of the right sign)? Else
+ * update the set: an active entry whose multiplier has the wrong sign leaves, an inactive
+ * one that is violated joins. Returns 1 if optimal. */
+IC_STATIC int ic_qp_check_active(ic_qp* qp, double tol) {
+  int k, c, optimal = 1;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    for (c = 0; c < s->nc; ++c) {
+      int kind = s->kind[c];
+      double y, mu = s->mu[c], scale;
+      if (!kind || kind & IC_IS_EQUAL) continue;
+      if (s->active[c] == IC_AT_UPPER && mu < -tol) {
+        s->active[c] = 0;
+        optimal = 0;
+      } else if (s->active[c] == IC_AT_LOWER && mu > tol) {
+        s->active[c] = 0;
+        optimal = 0;
+      } else if (!s->active[c]) {
+        y = ic_entry_value(s, c, s->u, s->x);
+        scale = 1.0 + fabs(y);
+        if (kind & IC_HAS_UPPER && y > s->ub[c] + tol * scale) {
+          s->active[c] = IC_AT_UPPER;
+          optimal = 0;
+        } else if (kind & IC_HAS_LOWER && y < s->lb[c] - tol * scale) {
+          s->active[c] = IC_AT_LOWER;
+          optimal = 0;
+        }
+      }
+    }
+  }
+  return optimal;
+}
+
+IC_STATIC int ic_qp_active_set(ic_qp* qp, int max_iter) {
+  int it, status = IC_QP_MAX_ITER;
+  for (it = 0; it < max_iter; ++it) {
+    ++qp->active_set_iterations;
+    status = ic_qp_solve_active(qp);
+    if (status != IC_QP_SOLVED) return status;
+    if (ic_qp_check_active(qp, qp->tol)) return IC_QP_SOLVED;
+    status = IC_QP_MAX_ITER;
+  }
+  return status;
+}
+
+/* ---- the interior point ---- */
+
+/* residuals at the current point: the recursion's right-hand sides for the Newton step,
+ * r_d = stationarity, and the inequalities' primal residuals (in dtl, dtu). Returns the
+ * largest primal residual; *dual the largest stationarity residual. */
+IC_STATIC double ic_qp_residuals(ic_qp* qp, double* dual) {
+  int k, c, i;
+  double primal = 0.0;
+  *dual = 0.0;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    ic_lq_stage* l = &qp->lq.stages[k];
+    int row = 0;
+    /* stationarity: H v + h + B'lam' + [A'lam' - lam] + J'(nu or z_u - z_l) */
+    ic_copy(s->nu, s->r, l->r);
+    ic_copy(s->nx, s->q, l->q);
+    ic_gemv_n(s->nu, s->nu, 1.0, s->R, s->nu, s->u, 1.0, l->r);
+    ic_gemv_n(s->nu, s->nx, 1.0, s->S, s->nu, s->x, 1.0, l->r);
+    ic_gemv_t(s->nu, s->nx, 1.0, s->S, s->nu, s->u, 1.0, l->q);
+    ic_gemv_n(s->nx, s->nx, 1.0, s->Q, s->nx, s->x, 1.0, l->q);
+    if (k > 0) for (i = 0; i < s->nx; ++i) l->q[i] -= s->lam[i];
+    if (k < qp->N) {
+      const ic_qp_stage* n = &qp->stages[k + 1];
+      ic_gemv_t(s->nxn, s->nu, 1.0, s->B, s->nxn, n->lam, 1.0, l->r);
+      ic_gemv_t(s->nxn, s->nx, 1.0, s->A, s->nxn, n->lam, 1.0, l->q);
+      /* dynamics residual A x + B u + b - x_next */
+      ic_copy(s->nxn, s->b, l->b);
+      ic_gemv_n(s->nxn, s->nx, 1.0, s->A, s->nxn, s->x, 1.0, l->b);
+      ic_gemv_n(s->nxn, s->nu, 1.0, s->B, s->nxn, s->u, 1.0, l->b);
+      for (i = 0; i < s->nxn; ++i) {
+        l->b[i] -= n->x[i];
+        if (fabs(l->b[i]) > primal || l->b[i] != l->b[i]) primal = fabs(l->b[i]);
+      }
+    }
+    for (c = 0; c < s->nc; ++c) {
+      int kind = s->kind[c];
+      double y;
+      if (!kind) continue;
+      y = ic_entry_value(s, c, s->u, s->x);
+      s->y[c] = y;
+      if (kind & IC_IS_EQUAL) {
+        ic_entry_add(s, c, s->nu_eq[c], l->r, l->q);
+        l->e[row++] = y - s->lb[c];
+        if (fabs(y - s->lb[c]) > primal) primal = fabs(y - s->lb[c]);
+        continue;
+      }
+      ic_entry_add(s, c, s->zu[c] - s->zl[c], l->r, l->q);
+      if (kind & IC_HAS_LOWER) {
+        s->dtl[c] = y - s->lb[c] - s->tl[c];
+        if (fabs(s->dtl[c]) > primal) primal = fabs(s->dtl[c]);
+      }
+      if (kind & IC_HAS_UPPER) {
+        s->dtu[c] = s->ub[c] - y - s->tu[c];
+        if (fabs(s->dtu[c]) > primal) primal = fabs(s->dtu[c]);
+      }
+    }
+    {
+      double d = ic_norm_inf(s->nu, l->r), e = ic_norm_inf(s->nx, l->q);
+      if (d > *dual || d != d) *dual = d;
+      if (e > *dual || e != e) *dual = e;
+    }
+  }
+  return primal;
+}
+
+/* complementarity mu and the number of inequality sides */
+IC_STATIC double ic_qp_mu(const ic_qp* qp, int* count) {
+  int k, c;
+  double sum = 0.0;
+  *count = 0;
+  for (k = 0; k <= qp->N; ++k) {
+    const ic_qp_stage* s = &qp->stages[k];
+    for (c = 0; c < s->nc; ++c) {
+      if (s->kind[c] & IC_HAS_LOWER) {
+        sum += s->tl[c] * s->zl[c];
+        ++*count;
+      }
+      if (s->kind[c] & IC_HAS_UPPER) {
+        sum += s->tu[c] * s->zu[c];
+        ++*count;
+      }
+    }
+  }
+  return *count ? sum / *count : 0.0;
+}
+
+/* One Newton solve with the complementarity targets (t z + corr - sigma mu): the recursion
+ * takes r_d + J'w as gradient, the step lands in du, dx, dlam, dnu, dt*, dz*. rl, ru are the
+ * inequality residuals (saved in wrk). corrector: add the affine step's dt dz. */
+IC_STATIC int ic_qp_newton(ic_qp* qp, double sigma_mu, int corrector) {
+  int k, c, status, row;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    ic_lq_stage* l = &qp->lq.stages[k];
+    double* rl = s->wrk;
+    double* ru = s->wrk + s->nc;
+    double* rd_u = s->wrk + 2 * s->nc;
+    double* rd_x = rd_u + s->nu;
+    if (!corrector) {  /* keep r_d and the residuals: the corrector reuses them */
+      ic_copy(s->nu, l->r, rd_u);
+      ic_copy(s->nx, l->q, rd_x);
+    } else {
+      ic_copy(s->nu, rd_u, l->r);
+      ic_copy(s->nx, rd_x, l->q);
+    }
+    for (c = 0; c < s->nc; ++c) {
+      int kind = s->kind[c];
+      double w = 0.0;
+      if (!kind || kind & IC_IS_EQUAL) continue;
+      if (!corrector) {
+        rl[c] = kind & IC_HAS_LOWER ? s->dtl[c] : 0.0;
+        ru[c] = kind & IC_HAS_UPPER ? s->dtu[c] : 0.0;
+      }
+      if (kind & IC_HAS_LOWER) {
+        double rc = s->tl[c] * s->zl[c] - sigma_mu + (corrector ? s->dtl[c] * s->dzl[c] : 0.0);
+        w += (rc + s->zl[c] * rl[c]) / s->tl[c];
+      }
+      if (kind & IC_HAS_UPPER) {
+        double rc = s->tu[c] * s->zu[c] - sigma_mu + (corrector ? s->dtu[c] * s->dzu[c] : 0.0);
+        w -= (rc + s->zu[c] * ru[c]) / s->tu[c];
+      }
+      ic_entry_add(s, c, w, l->r, l->q);
+    }
+  }
+  if ((status = ic_lq_solve(&qp->lq)) != IC_OK) return status;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    ic_lq_stage* l = &qp->lq.stages[k];
+    double* rl = s->wrk;
+    double* ru = s->wrk + s->nc;
+    ic_copy(s->nu, l->u, s->du);
+    ic_copy(s->nx, l->x, s->dx);
+    ic_copy(s->nx, l->lam, s->dlam);
+    row = 0;
+    for (c = 0; c < s->nc; ++c) {
+      int kind = s->kind[c];
+      double dy;
+      if (!kind) continue;
+      if (kind & IC_IS_EQUAL) {
+        s->dnu[c] = l->mu[row++];
+        continue;
+      }
+      dy = ic_entry_value(s, c, s->du, s->dx);
+      if (kind & IC_HAS_LOWER) {
+        double rc = s->tl[c] * s->zl[c] - sigma_mu + (corrector ? s->dtl[c] * s->dzl[c] : 0.0);
+        s->dtl[c] = dy + rl[c];
+        s->dzl[c] = -(rc + s->zl[c] * s->dtl[c]) / s->tl[c];
+      }
+      if (kind & IC_HAS_UPPER) {
+        double rc = s->tu[c] * s->zu[c] - sigma_mu + (corrector ? s->dtu[c] * s->dzu[c] : 0.0);
+        s->dtu[c] = -dy + ru[c];
+        s->dzu[c] = -(rc + s->zu[c] * s->dtu[c]) / s->tu[c];
+      }
+    }
+  }
+  return IC_OK;
+}
+
+/* the largest step in (0, 1] that keeps t and z >= (1 - fraction) of their values */
+IC_STATIC double ic_qp_step_length(const ic_qp* qp, double fraction) {
+  int k, c;
+  double alpha = 1.0;
+  for (k = 0; k <= qp->N; ++k) {
+    const ic_qp_stage* s = &qp->stages[k];
+    for (c = 0; c < s->nc; ++c) {
+      int kind = s->kind[c];
+      if (kind & IC_HAS_LOWER) {
+        if (s->dtl[c] < 0) alpha = fmin(alpha, -fraction * s->tl[c] / s->dtl[c]);
+        if (s->dzl[c] < 0) alpha = fmin(alpha, -fraction * s->zl[c] / s->dzl[c]);
+      }
+      if (kind & IC_HAS_UPPER) {
+        if (s->dtu[c] < 0) alpha = fmin(alpha, -fraction * s->tu[c] / s->dtu[c]);
+        if (s->dzu[c] < 0) alpha = fmin(alpha, -fraction * s->zu[c] / s->dzu[c]);
+      }
+    }
+  }
+  return alpha;
+}
+
+/* complementarity after a step of length alpha (for Mehrotra's centering) */
+IC_STATIC double ic_qp_mu_after(const ic_qp* qp, double alpha, int count) {
+  int k, c;
+  double sum = 0.0;
+  for (k = 0; k <= qp->N; ++k) {
+    const ic_qp_stage* s = &qp->stages[k];
+    for (c = 0; c < s->nc; ++c) {
+      if (s->kind[c] & IC_HAS_LOWER)
+        sum += (s->tl[c] + alpha * s->dtl[c]) * (s->zl[c] + alpha * s->dzl[c]);
+      if (s->kind[c] & IC_HAS_UPPER)
+        sum += (s->tu[c] + alpha * s->dtu[c]) * (s->zu[c] + alpha * s->dzu[c]);
+    }
+  }
+  return count ? sum / count : 0.0;
+}
+
+IC_STATIC void ic_qp_take_step(ic_qp* qp, double alpha) {
+  int k, c, i;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    for (i = 0; i < s->nu; ++i) s->u[i] += alpha * s->du[i];
+    for (i = 0; i < s->nx; ++i) {
+      s->x[i] += alpha * s->dx[i];
+      s->lam[i] += alpha * s->dlam[i];
+    }
+    for (c = 0; c < s->nc; ++c) {
+      int kind = s->kind[c];
+      if (kind & IC_IS_EQUAL) s->nu_eq[c] += alpha * s->dnu[c];
+      if (kind & IC_HAS_LOWER) {
+        s->tl[c] += alpha * s->dtl[c];
+        s->zl[c] += alpha * s->dzl[c];
+      }
+      if (kind & IC_HAS_UPPER) {
+        s->tu[c] += alpha * s->dtu[c];
+        s->zu[c] += alpha * s->dzu[c];
+      }
+    }
+  }
+}
+
+/* start: the primal point as given (u, x), multipliers zero, slacks at least 1 */
+IC_STATIC void ic_qp_start(ic_qp* qp) {
+  int k, c;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    ic_fill(s->nx, 0.0, s->lam);
+    for (c = 0; c < s->nc; ++c) {
+      double y = ic_entry_value(s, c, s->u, s->x);
+      s->nu_eq[c] = 0.0;
+      s->tl[c] = s->tu[c] = s->zl[c] = s->zu[c] = 1.0;
+      s->dtl[c] = s->dtu[c] = s->dzl[c] = s->dzu[c] = 0.0;
+      if (s->kind[c] & IC_HAS_LOWER) s->tl[c] = fmax(y - s->lb[c], 1.0);
+      if (s->kind[c] & IC_HAS_UPPER) s->tu[c] = fmax(s->ub[c] - y, 1.0);
+    }
+  }
+}
+
+/* An infeasible QP drives the interior point's multipliers up without bound while its primal
+ * residual stays; the barrier then makes the recursion's matrices break down too. */
+IC_STATIC int ic_qp_diverged(const ic_qp* qp, double scale) {
+  int k, c;
+  double largest = 0.0;
+  for (k = 0; k <= qp->N; ++k) {
+    const ic_qp_stage* s = &qp->stages[k];
+    for (c = 0; c < s->nc; ++c) largest = fmax(largest, fmax(s->zl[c], s->zu[c]));
+  }
+  return largest > 1e6 * scale;
+}
+
+IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
+  int it, count, status;
+  double scale = 1.0;
+  {
+    int k;
+    for (k = 0; k <= qp->N; ++k) {
+      scale = fmax(scale, ic_norm_inf(qp->stages[k].nu, qp->stages[k].r));
+      scale = fmax(scale, ic_norm_inf(qp->stages[k].nx, qp->stages[k].q));
+    }
+  }
+  ic_qp_start(qp);
+  for (it = 0; it < qp->max_iter; ++it) {
+    double dual, primal, mu, alpha, mu_aff, sigma;
+    /* the matrices first: the residuals fill the recursion's vectors */
+    ic_qp_load_matrices(qp, 0, 1);
+    primal = ic_qp_residuals(qp, &dual);
+    mu = ic_qp_mu(qp, &count);
+    qp->iterations = it;
+    if (primal != primal || dual != dual || mu != mu) {
+      return it > 0 && ic_qp_diverged(qp, scale) ? IC_QP_INFEASIBLE : IC_QP_NOT_FINITE;
+    }
+    if (primal <= qp->tol * scale && dual <= qp->tol * scale && mu <= qp->tol * scale) {
+      return IC_QP_SOLVED;
+    }
+    if (primal > qp->tol * scale && ic_qp_diverged(qp, 1e6 * scale)) return IC_QP_INFEASIBLE;
+    if ((status = ic_lq_factor(&qp->lq)) != IC_OK) {
+      if (status == IC_NOT_CONVEX && !(it > 0 && ic_qp_diverged(qp, scale))) {
+        return IC_QP_NOT_CONVEX;
+      }
+      return IC_QP_INFEASIBLE;
+    }
+    if (ic_qp_newton(qp, 0.0, 0) != IC_OK) return IC_QP_INFEASIBLE;
+    alpha = ic_qp_step_length(qp, 1.0);
+    mu_aff = ic_qp_mu_after(qp, alpha, count);
+    sigma = mu > 0 ? pow(mu_aff / mu, 3) : 0.0;
+    if (sigma > 1.0) sigma = 1.0;
+    if (ic_qp_newton(qp, sigma * mu, 1) != IC_OK) return IC_QP_INFEASIBLE;
+    alpha = ic_qp_step_length(qp, 0.995);
+    ic_qp_take_step(qp, alpha);
+  }
+  qp->iterations = qp->max_iter;
+  {
+    double dual, primal;
+    ic_qp_load_matrices(qp, 0, 1);
+    primal = ic_qp_residuals(qp, &dual);
+    if (primal > qp->tol * scale && ic_qp_diverged(qp, scale)) return IC_QP_INFEASIBLE;
+  }
+  return IC_QP_MAX_ITER;
+}
+
+/* The interior point's multipliers, and the active set it points at */
+IC_STATIC void ic_qp_from_interior_point(ic_qp* qp) {
+  int k, c;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    for (c = 0; c < s->nc; ++c) {
+      int kind = s->kind[c];
+      s->active[c] = 0;
+      if (kind & IC_IS_EQUAL) {
+        s->mu[c] = s->nu_eq[c];
+        continue;
+      }
+      s->mu[c] = s->zu[c] * !!(kind & IC_HAS_UPPER) - s->zl[c] * !!(kind & IC_HAS_LOWER);
+      if (kind & IC_HAS_LOWER && s->zl[c] > s->tl[c]) s->active[c] = IC_AT_LOWER;
+      if (kind & IC_HAS_UPPER && s->zu[c] > s->tu[c]) s->active[c] = IC_AT_UPPER;
+    }
+  }
+}
+
+/* Solve the QP. warm: start from the active set in the stages (the last solution's); else
+ * from the interior point. The point in u, x is where the interior point starts. */
+IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
+  int status, k;
+  qp->iterations = qp->active_set_iterations = qp->used_ipm = 0;
+  if ((status = ic_qp_classify(qp)) != IC_QP_SOLVED) return status;
+  if (warm) {
+    status = ic_qp_active_set(qp, qp->max_active_set);
+    if (status == IC_QP_SOLVED) return status;
+  }
+  /* the interior point from the given primal point (the caller's: 0 in an SQP's step) */
+  for (k = 0; k <= qp->N; ++k) {
+    ic_fill(qp->stages[k].nu, 0.0, qp->stages[k].u);
+    ic_fill(qp->stages[k].nx, 0.0, qp->stages[k].x);
+  }
+  qp->used_ipm = 1;
+  status = ic_qp_interior_point(qp);
+  if (status != IC_QP_SOLVED && status != IC_QP_MAX_ITER) return status;
+  ic_qp_from_interior_point(qp);
+  {
+    /* polish: the identified active set, solved exactly and verified; else the interior
+     * point's solution, saved in the step arrays meanwhile */
+    int ipm_status = status;
+    for (k = 0; k <= qp->N; ++k) {
+      ic_qp_stage* s = &qp->stages[k];
+      ic_copy(s->nu, s->u, s->du);
+      ic_copy(s->nx, s->x, s->dx);
+      ic_copy(s->nx, s->lam, s->dlam);
+      ic_copy(s->nc, s->mu, s->dnu);
+    }
+    if (ic_qp_active_set(qp, 3) == IC_QP_SOLVED) return IC_QP_SOLVED;
+    for (k = 0; k <= qp->N; ++k) {
+      ic_qp_stage* s = &qp->stages[k];
+      ic_copy(s->nu, s->du, s->u);
+      ic_copy(s->nx, s->dx, s->x);
+      ic_copy(s->nx, s->dlam, s->lam);
+      ic_copy(s->nc, s->dnu, s->mu);
+    }
+    return ipm_status;
+  }
+}
+
+/* ---- memory ---- */
+
+IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const int* ng,
+                          ic_qp_stage* stages, ic_lq_stage* lq_stages, ic_arena* a) {
+  int k, ne_max = 1;
+  for (k = 0; k <= N; ++k) {
+    int nc = nu[k] + nx[k] + ng[k];
+    if (nc > ne_max) ne_max = nc;
+  }
+  qp->N = N;
+  qp->stages = stages;
+  qp->max_iter = 50;
+  qp->max_active_set = 6;
+  qp->tol = 1e-10;
+  if (ic_lq_setup(&qp->lq, N, nx, nu, ne_max, lq_stages, a) != 0) return -1;
+  for (k = 0; k <= N; ++k) {
+    ic_qp_stage* s = &stages[k];
+    int n = nx[k], u = nu[k], nn = k < N ? nx[k + 1] : 0, g = ng[k], nc = u + n + g;
+    s->nx = n;
+    s->nu = u;
+    s->nxn = nn;
+    s->ng = g;
+    s->nc = nc;
+    s->R = ic_take(a, u * u);
+    s->S = ic_take(a, u * n);
+    s->Q = ic_take(a, n * n);
+    s->r = ic_take(a, u);
+    s->q = ic_take(a, n);
+    s->A = ic_take(a, nn * n);
+    s->B = ic_take(a, nn * u);
+    s->b = ic_take(a, nn);
+    s->lb = ic_take(a, nc);
+    s->ub = ic_take(a, nc);
+    s->D = ic_take(a, g * u);
+    s->C = ic_take(a, g * n);
+    s->u = ic_take(a, u);
+    s->x = ic_take(a, n);
+    s->lam = ic_take(a, n);
+    s->mu = ic_take(a, nc);
+    s->y = ic_take(a, nc);
+    s->tl = ic_take(a, nc);
+    s->tu = ic_take(a, nc);
+    s->zl = ic_take(a, nc);
+    s->zu = ic_take(a, nc);
+    s->dtl = ic_take(a, nc);
+    s->dtu = ic_take(a, nc);
+    s->dzl = ic_take(a, nc);
+    s->dzu = ic_take(a, nc);
+    s->wrk = ic_take(a, 2 * nc + u + n);
+    s->du = ic_take(a, u);
+    s->dx = ic_take(a, n);
+    s->dlam = ic_take(a, n);
+    s->dnu = ic_take(a, nc);
+    s->nu_eq = ic_take(a, nc);
+    s->kind = ic_take_int(a, nc);
+    s->active = ic_take_int(a, nc);
+    for (n = 0; n < nc; ++n) s->active[n] = 0;
+  }
+  return a->failed ? -1 : 0;
+}
