@@ -178,6 +178,8 @@ def build(file: str, output: str | None, no_compile: bool, allow_existing: bool,
     nlp = _compile(file, **problem)
     target = Path(output) if output else Path("build") / nlp.problem.name
     report = export(nlp, target, Path(file).name, not no_compile, allow_existing)
+    if report.note:
+        click.echo(f"impactc: note: {report.note}", err=True)
     click.echo(report.summary())
     for language, text in report.hello_world.items():
         click.echo(f"hello world ({language}):")

@@ -17,7 +17,7 @@ class SolverInfo:
     name: str
     accepts: str  # "nlp" | "qp"
     codegen: bool  # CasADi can generate it as self-contained C
-    backend: str  # "nlpsol" | "conic" | "clarabel" | "piqp"
+    backend: str  # "nlpsol" | "conic" | "clarabel" | "piqp" | "compiled" (the exported C)
     options: dict[str, Any] = field(default_factory=dict)
     note: str = ""
 
@@ -35,6 +35,9 @@ _QUIET_SQP = {"print_header": False, "print_iteration": False, "print_time": Fal
               "print_status": False, "error_on_fail": False}
 
 SOLVERS: dict[str, SolverInfo] = {
+    # impactc's own SQP: exported as C; in Python it runs that C (compiled once per problem)
+    "impactc_sqp": SolverInfo("impactc_sqp", "nlp", True, "compiled",
+                              note="impactc's structure-exploiting SQP, a Riccati-based QP"),
     "sqpmethod": SolverInfo("sqpmethod", "nlp", True, "nlpsol", _QUIET_SQP),
     "ipopt": SolverInfo("ipopt", "nlp", False, "nlpsol",
                         {"print_time": False, "error_on_fail": False,

@@ -114,7 +114,8 @@ def test_warnings_reach_the_user_from_every_command(tmp_path: Path) -> None:
 
 
 def test_a_refused_export_writes_nothing(tmp_path: Path) -> None:
-    out = tmp_path / "out" / "min_time"
-    result = run_cli("build", "problems/min_time.yaml", "-o", str(out))
-    assert result.returncode == 1 and "cannot be exported" in result.stderr
+    out = tmp_path / "out" / "motor"
+    result = run_cli("build", "problems/motor.yaml", "--solver", "impactc_sqp", "--method",
+                     "single_shooting", "-o", str(out))
+    assert result.returncode == 1 and "impactc_sqp cannot export this problem" in result.stderr
     assert not (tmp_path / "out").exists()

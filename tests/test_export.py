@@ -234,13 +234,17 @@ def test_failed_build_leaves_the_earlier_output(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["motor"]  # no staging folder left
 
 
-def test_build_refuses_a_solver_that_cannot_be_exported() -> None:
-    result = run_cli("build", "problems/min_time.yaml", "--no-compile", "-o", "/nonexistent/x")
-    assert result.returncode == 1
-    assert "problems/min_time.yaml:42:9: error: the solver 'ipopt' cannot be exported" in \
-        result.stderr
-    qp = run_cli("build", "problems/motor.yaml", "--qpsol", "osqp", "--no-compile")
+def test_build_exports_impactc_sqp_for_a_solver_that_cannot_be_exported(tmp_path: Path) -> None:
+    out = tmp_path / "min_time"
+    result = run_cli("build", "problems/min_time.yaml", "--no-compile", "-o", str(out))
+    assert result.returncode == 0, result.stderr
+    assert "note: the solver 'ipopt' cannot be exported as self-contained C: exporting " \
+        "impactc_sqp" in result.stderr
+    assert '"name": "impactc_sqp"' in (out / "manifest.json").read_text()
+    qp = run_cli("build", "problems/motor.yaml", "--qpsol", "osqp", "--no-compile", "-o",
+                 str(tmp_path / "osqp"))
     assert qp.returncode == 1 and "the QP solver 'osqp' cannot be exported" in qp.stderr
+    assert not (tmp_path / "osqp").exists()
 
 
 def test_build_command_prints_files_time_memory(tmp_path: Path) -> None:

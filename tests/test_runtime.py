@@ -208,3 +208,18 @@ def test_qp_with_an_unreachable_target_is_infeasible(qp_program: Path) -> None:
     dense = dense_qp(stages)
     assert solve_clarabel(dense)["status"] != "Solved"
     assert run_qp(qp_program, stages)["cold"]["status"] == 2
+
+
+@pytest.mark.parametrize("sizes", [
+    "3 2 1 0 2 1 0 2 1 1 2 0 0 5",            # N, then nx nu ng per stage, then nps
+    "5 4 2 1 4 2 1 4 2 0 4 2 3 4 3 0 3 0 2 17",
+    "1 6 2 1 6 0 0 9",
+    "2 15 3 0 15 3 1 15 0 4 40",
+])
+def test_memory_macros_are_what_the_setup_takes(tmp_path: Path, sizes: str) -> None:
+    program = compile_program(C_RUNTIME_TESTS / "memory_check.c", tmp_path / "memory_check")
+    out = subprocess.run([str(program), *sizes.split()], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stdout + out.stderr
+    words = out.stdout.split()
+    assert words[1] == words[2] and words[4] == words[5], out.stdout

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from impactc.errors import EnvironmentProblem, UsageError
 from impactc.export import codegen, toolchain
+from impactc.export.backends import Backend, backend_for
 from impactc.export.render import manifest, render_targets, view
 from impactc.registries import TARGETS
 from impactc.transcription.nlp import Nlp
@@ -32,9 +33,11 @@ class BuildReport:
     compile_time: float = 0.0
     static_memory: int = 0  # bytes of one controller's struct
     hello_world: dict[str, str] = field(default_factory=dict)
+    note: str = ""  # why the exported solver is not the one the problem file names
+    solver: str = ""
 
     def summary(self) -> str:
-        lines = [f"built {self.directory}"]
+        lines = [f"built {self.directory} (solver {self.solver})"]
         for name, size in sorted(self.files.items()):
             lines.append(f"  {name:32s} {size:>10,d} bytes")
         lines.append(f"generated in {self.generate_time:.2f} s"
@@ -46,8 +49,8 @@ class BuildReport:
 
 
 def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True,
-          allow_existing: bool = False) -> BuildReport:
-    codegen.exportable(nlp)  # refuse before anything is written
+          allow_existing: bool = False, smoke: bool = True) -> BuildReport:
+    backend, note = backend_for(nlp)  # refuse before anything is written
     output = output.resolve()
     owned = claim(output, Path(nlp.problem.file), allow_existing)
     try:
@@ -57,7 +60,8 @@ def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True
         raise EnvironmentProblem(f"cannot write the output folder {output}: "
                                  f"{err.strerror or err}") from None
     try:
-        report = _build_into(nlp, staging, source_name, compile_and_run)
+        report = _build_into(nlp, backend, staging, source_name, compile_and_run, smoke)
+        report.note = note
         try:
             install(staging, output, owned)
         except OSError as err:
@@ -70,6 +74,7 @@ def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True
 
 
 MANIFEST = "manifest.json"
+RUNTIME = Path(__file__).resolve().parent / "runtime"
 
 
 def owned_files(folder: Path) -> set[str] | None:
@@ -121,19 +126,22 @@ def install(staging: Path, output: Path, owned: set[str]) -> None:
     os.replace(staging / MANIFEST, output / MANIFEST)  # last: the folder is complete now
 
 
-def _build_into(nlp: Nlp, directory: Path, source_name: str,
-                compile_and_run: bool) -> BuildReport:
+def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
+                compile_and_run: bool, smoke: bool = True) -> BuildReport:
     start = time.perf_counter()
-    code = codegen.generate(nlp, directory)
-    view_ = view(nlp, code, source_name)
+    code = codegen.generate(nlp.problem.name, backend.functions(nlp), directory)
+    for name in backend.runtime:  # the runtime is copied as it is
+        shutil.copyfile(RUNTIME / name, directory / name)
+    view_ = view(nlp, code, source_name, backend)
     targets = [t for t in TARGETS if t == "c" or t in nlp.problem.export]
     render_targets(view_, targets, directory)
-    report = BuildReport(directory, generate_time=time.perf_counter() - start)
+    report = BuildReport(directory, generate_time=time.perf_counter() - start,
+                         solver=backend.name)
     if compile_and_run:
         start = time.perf_counter()
         toolchain.make(directory)
         report.compile_time = time.perf_counter() - start
-        for target in targets:
+        for target in targets if smoke else []:
             for step in TARGETS[target].after_compile:
                 language, output_text = AFTER_COMPILE[step](directory, nlp.problem.name)
                 report.hello_world[language] = output_text

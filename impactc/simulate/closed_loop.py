@@ -176,7 +176,9 @@ def transcription_plant(nlp: Nlp) -> Plant:
 
 
 class CasadiController:
-    """The MPC through impactc's Python solve, started as the C API starts it."""
+    """The MPC through impactc's Python solve, started as the exported C API starts it: fresh
+    the first time, then hot from the last solution, and after a failed solve from the last
+    solution that succeeded (fresh again if none did)."""
 
     def __init__(self, nlp: Nlp, p: np.ndarray | None = None):
         if not nlp.problem.x_current:
@@ -185,18 +187,25 @@ class CasadiController:
         self.solver = Solver(nlp)
         self.p = nlp.p_default.copy() if p is None else np.array(p, dtype=float)
         self.last: SolveResult | None = None
+        self.good: SolveResult | None = None
 
     def set_parameter(self, name: str, value: Any) -> None:
         self.nlp.set_parameter(self.p, name, value)
 
     def solve(self, x: np.ndarray) -> SolveResult:
         self.set_parameter(self.nlp.problem.x_current, x)
-        if self.last is None:
+        compiled = self.nlp.problem.solver.name == "impactc_sqp"
+        base = self.last if self.last is not None and self.last.success else self.good
+        if compiled and self.last is not None:  # the C controller keeps its own starts
+            result = self.solver.solve(self.p, hot=True)
+        elif base is None:
             result = self.solver.solve(self.p)
         else:
-            lam = (self.last.lam_w, self.last.lam_g) if self.last.lam_w is not None else None
-            result = self.solver.solve(self.p, w0=self.last.w, lam=lam)
+            lam = (base.lam_w, base.lam_g) if base.lam_w is not None else None
+            result = self.solver.solve(self.p, w0=base.w, lam=lam)
         self.last = result
+        if result.success:
+            self.good = result
         return result
 
     def step(self, x: np.ndarray) -> tuple[np.ndarray, bool, float]:

@@ -11,7 +11,7 @@ import numpy as np
 
 from impactc.diagnostics import Diagnostic, Position
 from impactc.errors import ProblemError
-from impactc.export.sqpmethod import expand_for_export, step_function
+from impactc.export.backends.sqpmethod import expand_for_export, step_function
 from impactc.frontend.problem import SolverConfig
 from impactc.registries import SOLVERS, solver_options
 from impactc.solve.qp import nonlinear_terms
@@ -26,7 +26,8 @@ SOLVED, INFEASIBLE, UNBOUNDED, MAX_ITER, NOT_FINITE, NOT_SOLVED = (
 # what a solver's own status says beyond "not solved" (ipopt, clarabel, piqp, osqp, sqpmethod)
 SOLVER_VERDICTS = {
     INFEASIBLE: {"Infeasible_Problem_Detected", "PrimalInfeasible", "AlmostPrimalInfeasible",
-                 "PIQP_PRIMAL_INFEASIBLE", "primal infeasible", "crossed bounds"},
+                 "PIQP_PRIMAL_INFEASIBLE", "primal infeasible", "crossed bounds",
+                 "qp_infeasible"},
     NOT_FINITE: {NOT_FINITE, "parameters or start not finite"},
     UNBOUNDED: {"Diverging_Iterates", "DualInfeasible", "AlmostDualInfeasible",
                 "PIQP_DUAL_INFEASIBLE", "dual infeasible"},
@@ -124,21 +125,32 @@ class Solver:
             return ca.nlpsol("solver", config.name, problem, {"expand": expand, **options})
         if backend == "conic":
             return ca.qpsol("solver", config.name, problem, {"expand": expand, **options})
+        if backend == "compiled":
+            from impactc.solve.compiled import CompiledBackend
+            return CompiledBackend(nlp)
         return {"clarabel": ClarabelBackend, "piqp": PiqpBackend}[backend](nlp, options)
 
     def bounds(self, p: np.ndarray) -> list[np.ndarray]:
         return [np.array(b).ravel() for b in self._bounds(p)]
 
     def solve(self, p: np.ndarray | None = None, w0: np.ndarray | None = None,
-              lam: tuple[np.ndarray, np.ndarray] | None = None) -> SolveResult:
-        """Solve from w0 (default: the problem's guess); ``lam`` hot-starts sqpmethod."""
+              lam: tuple[np.ndarray, np.ndarray] | None = None,
+              hot: bool = False) -> SolveResult:
+        """Solve from w0 (default: the problem's guess); ``lam`` hot-starts sqpmethod, ``hot``
+        the compiled impactc_sqp from its own last solution."""
         p = self.nlp.p_default if p is None else p
+        given = w0
         w0 = self.nlp.w0 if w0 is None else w0
         lbw, ubw, lbg, ubg = self.bounds(p)
         start = time.perf_counter()
         refusal = self._refusal(p, w0, lbw, ubw, lbg, ubg)
-        run = (w0, float("nan"), refusal, 0, None, None) if refusal else \
-            self._run(w0, p, lbw, ubw, lbg, ubg, lam)
+        if refusal:
+            run = (w0, float("nan"), refusal, 0, None, None)
+        elif self.config.name == "impactc_sqp":
+            w, status, iterations = self._backend.solve(given, p, hot)
+            run = (w, float(self._objective(w, p)[0]), status, iterations, None, None)
+        else:
+            run = self._run(w0, p, lbw, ubw, lbg, ubg, lam)
         w, f, solver_status, iterations, lam_w, lam_g = run
         t_wall = time.perf_counter() - start
         finite = bool(np.all(np.isfinite(w)) and np.isfinite(f))

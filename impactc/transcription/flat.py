@@ -121,6 +121,8 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
         ubw.append(bounds[0][1][-1])
     empty = ca.MX(0, 1)
     trajectories = _trajectories(ocp, X, U, w, p, x_offset, u_offset, T_index)
+    trajectories["w_from_stages"] = _w_from_stages(ocp, x_offset, u_offset, own_x, T_index,
+                                                   int(w.shape[0]))
     return Nlp(problem=problem, method=ocp.method, w=w, p=p,
                f=sum((cost[k] for k in sorted(cost)), ca.MX(0)),
                g=ca.vertcat(empty, *g), lbg=ca.vertcat(empty, *lbg),
@@ -129,6 +131,23 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
                p_default=ocp.p_default, g_equality=tuple(equality), simulator=ocp.simulator,
                stage_index=ocp.stage_index, guess_X=ocp.guess_X, guess_U=ocp.guess_U,
                guess_Z=ocp.guess_Z, stages=ocp, **trajectories)
+
+
+def _w_from_stages(ocp: StageOcp, x_offset: list[int], u_offset: list[int], own_x: list[int],
+                   T_index: int, nw: int) -> np.ndarray:
+    """For every entry of w, its place in the stage vectors [x_0 u_0 x_1 u_1 ... x_N u_N]."""
+    where = np.zeros(nw, dtype=int)
+    position = 0
+    for k in range(ocp.N + 1):
+        c = ocp.stage(k)
+        if x_offset[k] >= 0:
+            where[x_offset[k]: x_offset[k] + own_x[k]] = position + np.arange(own_x[k])
+        if k == 0 and T_index >= 0:
+            where[T_index] = position + c.nx - 1
+        position += c.nx
+        where[u_offset[k]: u_offset[k] + c.nu] = position + np.arange(c.nu)
+        position += c.nu
+    return where
 
 
 def _with_T(x: Any, T: Any) -> Any:

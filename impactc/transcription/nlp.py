@@ -54,6 +54,8 @@ class Nlp:
     guess_U: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     guess_Z: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     stages: Any = None  # the StageOcp this Nlp was assembled from
+    # w's entries in the stage vectors [x_0 u_0 ... x_N u_N] (a stage solver's solution -> w)
+    w_from_stages: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     @property
     def N(self) -> int:

@@ -4,13 +4,7 @@
  * that every function is static and two exported controllers never share a symbol. The
  * matrices are a stage's blocks (a few to a few dozen rows): plain loops, no BLAS. */
 
-#include <math.h>
-
-/* Every function of the runtime is internal to the controller's translation unit; inline
- * spares the warnings about the ones a given problem does not call. */
-#ifndef IC_STATIC
-#define IC_STATIC static inline
-#endif
+#include "impactc_runtime.h"
 
 /* y = alpha * A x + beta * y, A m x n */
 IC_STATIC void ic_gemv_n(int m, int n, double alpha, const double* A, int lda, const double* x,

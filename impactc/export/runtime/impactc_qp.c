@@ -16,42 +16,6 @@
  *     polished by the active set it identifies.
  * Multipliers follow CasADi's convention: positive at an upper bound, negative at a lower. */
 
-enum {
-  IC_QP_SOLVED = 0, IC_QP_MAX_ITER = 1, IC_QP_INFEASIBLE = 2, IC_QP_NOT_CONVEX = 3,
-  IC_QP_NOT_FINITE = 4
-};
-/* what an entry is: bounded below, above, both, or an equality */
-#define IC_HAS_LOWER 1
-#define IC_HAS_UPPER 2
-#define IC_IS_EQUAL 4
-/* an active set entry: inactive, at its lower bound, at its upper bound */
-#define IC_AT_LOWER 1
-#define IC_AT_UPPER 2
-
-typedef struct {
-  int nx, nu, nxn, ng, nc;              /* nc = nu + nx + ng entries */
-  double *R, *S, *Q, *r, *q, *A, *B, *b;
-  double *lb, *ub;                      /* bounds of every entry: u's, x's, the rows' */
-  double *D, *C;                        /* the rows: ng x nu, ng x nx (leading dimension ng) */
-  /* the solution: primal, the costate of x_k, the multiplier of every entry */
-  double *u, *x, *lam, *mu;
-  /* the interior point's per-entry state */
-  double *y, *tl, *tu, *zl, *zu, *dtl, *dtu, *dzl, *dzu, *wrk;
-  double *du, *dx, *dlam, *dnu, *nu_eq;
-  int *kind, *active;
-} ic_qp_stage;
-
-typedef struct {
-  int N;
-  ic_qp_stage* stages;
-  ic_lq lq;
-  /* options */
-  int max_iter, max_active_set;
-  double tol;
-  /* statistics of the last solve */
-  int iterations, active_set_iterations, used_ipm;
-} ic_qp;
-
 IC_STATIC double ic_entry_value(const ic_qp_stage* s, int c, const double* u, const double* x) {
   int j;
   double v;

@@ -14,42 +14,6 @@
  * factor() needs the matrices only; solve() the vectors: an interior-point method factors once
  * per iteration and solves twice (predictor, corrector). */
 
-#define IC_RANK_TOL 1e-11
-#define IC_CONSISTENCY_TOL 1e-8
-
-enum { IC_OK = 0, IC_NOT_CONVEX = 1, IC_INCONSISTENT = 2 };
-
-typedef struct {
-  int nx, nu, nxn;   /* sizes of x_k and u_k, and of x_{k+1} (0 for the last stage) */
-  /* the stage's data, set by the caller before factor (matrices) and solve (vectors) */
-  double *R, *S, *Q, *A, *B;          /* nu x nu, nu x nx, nx x nx, nxn x nx, nxn x nu */
-  double *r, *q, *b;                  /* nu, nx, nxn */
-  int ne;                             /* equality rows of this stage */
-  double *Eu, *Ex, *e;                /* ne x nu, ne x nx (leading dimension ld_rows), ne */
-  /* the factorization */
-  int m, rank, mh, rank_h;            /* stacked rows, their rank in u, rows propagated */
-  double *Quu, *Qux, *K, *P, *Lyy;    /* nu x nu, nu x nx, nu x nx, nx x nx, (nu-rank)^2 */
-  double *Fu, *tau, *Qh, *X12;        /* QR of Gu' (nu x m), its reflectors, Q (nu x nu) */
-  double *H, *C3;                     /* the constraint-to-go (mh x nx), dependent rows */
-  int *perm, *perm_h;                 /* pivots of the QR of Gu' and of the propagated rows */
-  /* the vectors of a solve */
-  double *k, *p, *h, *qu, *g, *hfull; /* nu, nx, mh, nu, m, m */
-  /* the solution */
-  double *u, *x, *lam, *mu, *nu_h;    /* nu, nx, nx (costate of this stage's x), ne, mh */
-} ic_lq_stage;
-
-typedef struct {
-  int N;
-  int ld_rows;             /* leading dimension of Eu, Ex (the most rows a stage can have) */
-  ic_lq_stage* stages;     /* N + 1 of them */
-  double* work;            /* scratch: at least 4 * (max m) + 4 * (max nx + max nu) doubles */
-  double* work_mat;        /* scratch: (max m) * (max nx + max nu) doubles */
-  /* the x_0 problem: minimize 1/2 x'P_0 x + p_0'x  s.t.  H_0 x + h_0 = 0 */
-  double *F0, *tau0, *Q0, *L0;   /* QR of H_0' (nx x mh), Q (nx x nx), chol of the rest */
-  int *perm0;
-  int rank0;
-} ic_lq;
-
 /* ---- factor: the matrices, backward ---- */
 
 /* Stack this stage's rows with the constraint-to-go of the next one:
@@ -429,14 +393,6 @@ IC_STATIC int ic_lq_solve(ic_lq* lq) {
 }
 
 /* ---- memory: every array of the recursion, cut from one caller-owned block ---- */
-
-typedef struct {
-  double* d;
-  int nd, capd;
-  int* i;
-  int ni, capi;
-  int failed;
-} ic_arena;
 
 IC_STATIC double* ic_take(ic_arena* a, int n) {
   double* p;

@@ -1,0 +1,188 @@
+"""The impactc_sqp backend: impactc's own SQP (export/runtime/, copied as is), over the stage
+form. CasADi generates, once per stage class, the class's functions and their derivatives:
+
+    eval_<f>   (x, u, ps) -> (F, l, g)                                   the line search
+    lin_<f>    (x, u, ps, lam, mu, sigma) -> (F, dF/dx, dF/du, l, dl/dx, dl/du, g, dg/dx,
+               dg/du, and the Hessian of sigma l + lam'F + mu'g: xx, ux, uu)
+    bounds_<f> (ps) -> (lbx, ubx, lbu, ubu, lg, ug)
+
+so that the generated code does not grow with N. Classes whose functions are the same (the
+first stage often differs from the middle ones by its bounds only) share them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from impactc.export.backends import Backend
+from impactc.export.codegen import GeneratedCode, renamed
+from impactc.transcription.nlp import Nlp
+from impactc.transcription.stageform import StageClass, StageOcp
+
+RUNTIME = ("impactc_runtime.h", "impactc_dense.c", "impactc_riccati.c", "impactc_qp.c",
+           "impactc_sqp.c")
+
+# the options of impactc_sqp (solver: {name: impactc_sqp, options: {...}}) and their defaults
+OPTIONS: dict[str, Any] = {
+    "max_iter": 50, "max_time": 0.0, "tol_stationarity": 1e-8, "tol_feasibility": 1e-8,
+    "tol_complementarity": 1e-8, "hessian": "exact", "rti": False, "shift": False,
+    "qp_max_iter": 50, "qp_tol": 1e-10,
+}
+
+
+def options_of(nlp: Nlp) -> dict[str, Any]:
+    given = nlp.problem.solver.options if nlp.problem.solver.name == "impactc_sqp" else {}
+    return {**OPTIONS, **given}
+
+
+def fits(nlp: Nlp) -> list[str]:
+    reasons = []
+    if nlp.method.type == "single_shooting":
+        reasons.append("single shooting keeps only x_0 of the states, so the stages have no "
+                       "state to work with; use multiple_shooting or direct_collocation")
+    return reasons
+
+
+def _symbols(c: StageClass) -> tuple[Any, ...]:
+    sym = ca.SX if c.cost.is_a("SXFunction") else ca.MX
+    return (sym, sym.sym("x", c.nx), sym.sym("u", c.nu), sym.sym("ps", c.bounds.size1_in(0)),
+            sym.sym("lam", c.nx_next), sym.sym("mu", c.ng), sym.sym("sigma"))
+
+
+def class_functions(c: StageClass) -> dict[str, ca.Function]:
+    """The class's eval, lin and bounds functions (named generically: renamed when placed)."""
+    sym, x, u, ps, lam, mu, sigma = _symbols(c)
+    F = c.dynamics(x, u, ps) if c.dynamics is not None else sym(0, 1)
+    cost, g = c.cost(x, u, ps), c.constraints(x, u, ps)
+    v = ca.vertcat(x, u)
+    H = ca.hessian(sigma * cost + ca.dot(lam, F) + ca.dot(mu, g), v)[0] if v.shape[0] else \
+        sym(0, 0)
+    nx = c.nx
+    lin = [F, ca.jacobian(F, x), ca.jacobian(F, u), cost, ca.gradient(cost, x),
+           ca.gradient(cost, u), g, ca.jacobian(g, x), ca.jacobian(g, u), H[:nx, :nx],
+           H[nx:, :nx], H[nx:, nx:]]
+    return {
+        "eval": ca.Function("eval", [x, u, ps], [F, cost, g], ["x", "u", "ps"],
+                            ["F", "l", "g"]),
+        "lin": ca.Function("lin", [x, u, ps, lam, mu, sigma], [ca.densify(e) for e in lin],
+                           ["x", "u", "ps", "lam", "mu", "sigma"],
+                           ["F", "A", "B", "l", "lx", "lu", "g", "Gx", "Gu", "Hxx", "Hux",
+                            "Huu"]),
+        "bounds": c.bounds,
+    }
+
+
+def _shared(ocp: StageOcp) -> tuple[list[dict[str, ca.Function]], list[dict[str, int]]]:
+    """The distinct functions of every kind, and for each class which one it uses."""
+    distinct: dict[str, list[tuple[str, ca.Function]]] = {"eval": [], "lin": [], "bounds": []}
+    uses = []
+    for c in ocp.classes:
+        picks = {}
+        for kind, f in class_functions(c).items():
+            key = renamed(f, "f").serialize()
+            known = [i for i, (k, _) in enumerate(distinct[kind]) if k == key]
+            if not known:
+                distinct[kind].append((key, f))
+            picks[kind] = known[0] if known else len(distinct[kind]) - 1
+        uses.append(picks)
+    return [{kind: [f for _, f in fs] for kind, fs in distinct.items()}], uses
+
+
+def functions(nlp: Nlp) -> dict[str, ca.Function]:
+    prefix, ocp = nlp.problem.name, nlp.stages
+    (distinct,), _ = _shared(ocp)
+    out = {f"{kind}_{i}": renamed(f, f"{prefix}_cg_{kind}_{i}")
+           for kind, fs in distinct.items() for i, f in enumerate(fs)}
+    out["simulate"] = renamed(nlp.simulator, f"{prefix}_cg_simulate")
+    return out
+
+
+def _offset(c: StageClass, kind: str) -> int:
+    b = c.block(kind)
+    return b.offset if b is not None else -1
+
+
+def _count(c: StageClass, kind: str) -> int:
+    b = c.block(kind)
+    return b.size if b is not None else 0
+
+
+def _c_numbers(values: Any) -> str:
+    flat = np.asarray(values, dtype=float).ravel()
+    if flat.size == 0:
+        return "0"
+    return ", ".join("HUGE_VAL" if np.isinf(v) and v > 0 else "-HUGE_VAL" if np.isinf(v)
+                     else repr(float(v)) for v in flat)
+
+
+def _c_ints(values: Any) -> str:
+    flat = np.asarray(values, dtype=int).ravel()
+    return ", ".join(str(int(v)) for v in flat) if flat.size else "0"
+
+
+def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
+    ocp, N = nlp.stages, nlp.N
+    _, uses = _shared(ocp)
+    options = options_of(nlp)
+    classes = []
+    for c, picks in zip(ocp.classes, uses, strict=True):
+        classes.append({
+            "nx": c.nx, "nu": c.nu, "ng": c.ng, "nxn": c.nx_next,
+            "nps": int(c.bounds.size1_in(0)), "eval": picks["eval"], "lin": picks["lin"],
+            "bounds": picks["bounds"], "T": _offset(c, "T"), "u": _offset(c, "u"),
+            "z": _offset(c, "z"), "z_next": _offset(c, "z_next"), "xc": _offset(c, "xc"),
+            "n_xc": _count(c, "xc"), "xe": _offset(c, "xe"), "n_xe": _count(c, "xe"),
+            "zc": _offset(c, "zc"), "n_zc": _count(c, "zc"), "points": len(c.points)})
+    stage_dims = [(ocp.stage(k).nx, ocp.stage(k).nu, ocp.stage(k).ng,
+                   ocp.stage(k).nx_next, int(ocp.stage(k).bounds.size1_in(0)))
+                  for k in range(N + 1)]
+    L = max(1, max(nx + nu + ng for nx, nu, ng, _, _ in stage_dims))
+    groups: dict[tuple[int, ...], int] = {}
+    for dims in stage_dims:
+        groups[dims] = groups.get(dims, 0) + 1
+    nx_max = max(d[0] for d in stage_dims)
+    nu_max = max(d[1] for d in stage_dims)
+    doubles = " + ".join(f"{n} * IC_STAGE_DOUBLES({a}, {b}, {g}, {nn}, {ps}, {L})"
+                         for (a, b, g, nn, ps), n in groups.items())
+    ints = " + ".join(f"{n} * IC_STAGE_INTS({a}, {b}, {g}, {nn}, {L})"
+                      for (a, b, g, nn, _), n in groups.items())
+    ps_index = [ocp.stage_parameter_index(k) for k in range(N + 1)]
+    ps_offset = np.concatenate([[0], np.cumsum([len(i) for i in ps_index])]).astype(int)
+    x_nominal = np.concatenate([x for x, _ in ocp.guess])
+    u_nominal = np.concatenate([u for _, u in ocp.guess] + [np.zeros(0)])
+    x_offset = np.concatenate([[0], np.cumsum([x.size for x, _ in ocp.guess])]).astype(int)
+    u_offset = np.concatenate([[0], np.cumsum([u.size for _, u in ocp.guess])]).astype(int)
+    lins = max(picks["lin"] for picks in uses) + 1
+    evals = max(picks["eval"] for picks in uses) + 1
+    bounds = max(picks["bounds"] for picks in uses) + 1
+    return {
+        "solver_doc": "impactc_sqp: impactc's structure-exploiting SQP (a Riccati-based QP "
+                      "per iteration), hand-written C99, libm only",
+        "classes": classes, "class_of": _c_ints(ocp.class_of), "n_classes": len(classes),
+        "n_lin": lins, "n_eval": evals, "n_bounds": bounds,
+        "stage_nx": _c_ints([d[0] for d in stage_dims]),
+        "stage_nu": _c_ints([d[1] for d in stage_dims]),
+        "stage_ng": _c_ints([d[2] for d in stage_dims]),
+        "nps_max": max(1, max(d[4] for d in stage_dims)),
+        "nx_max": max(1, nx_max), "nu_max": max(1, nu_max),
+        "memory_doubles": f"{doubles} + IC_GLOBAL_DOUBLES({nx_max}, {nu_max}, {L})",
+        "memory_ints": f"{ints} + IC_GLOBAL_INTS({nx_max}, {nu_max}, {L})",
+        "ps_index": _c_ints(np.concatenate(ps_index) if ps_index else []),
+        "ps_offset": _c_ints(ps_offset), "ps_total": max(1, int(ps_offset[-1])),
+        "x_nominal": _c_numbers(x_nominal), "u_nominal": _c_numbers(u_nominal),
+        "x_offset": _c_ints(x_offset), "u_offset": _c_ints(u_offset),
+        "x_total": max(1, x_nominal.size), "u_total": max(1, u_nominal.size),
+        "options": {k: (repr(float(v)) if isinstance(v, float) else
+                        (int(v) if isinstance(v, bool) else v)) for k, v in options.items()},
+        "hessian_exact": int(options["hessian"] == "exact"),
+        "max_iter": int(options["max_iter"]),
+        "c_sources": [code.source], "runtime_files": list(RUNTIME),
+        "solver_manifest": {"name": "impactc_sqp", "options": options},
+    }
+
+
+BACKEND = Backend(name="impactc_sqp", fits=fits, functions=functions, view=view,
+                  runtime=RUNTIME, template="impactc_sqp")

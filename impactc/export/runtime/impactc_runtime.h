@@ -1,0 +1,172 @@
+/* impactc runtime: its types and the size of its memory.
+ *
+ * The runtime is hand-written C99 (no heap, no recursion, libm only), copied as is into every
+ * exported folder. Its .c files are included into the controller's own translation unit, so
+ * that all its functions are internal (static) and two controllers never share a symbol; this
+ * header is also included by the controller's public header, whose struct holds the memory
+ * (sized at compile time by the macros at the end). */
+#ifndef IMPACTC_RUNTIME_H
+#define IMPACTC_RUNTIME_H
+
+#include <math.h>
+
+#ifndef IC_STATIC
+/* inline spares the warnings about the functions a given problem does not call */
+#define IC_STATIC static inline
+#endif
+
+#define IC_RANK_TOL 1e-11
+#define IC_CONSISTENCY_TOL 1e-8
+
+enum { IC_OK = 0, IC_NOT_CONVEX = 1, IC_INCONSISTENT = 2 };
+
+typedef struct {
+  int nx, nu, nxn;   /* sizes of x_k and u_k, and of x_{k+1} (0 for the last stage) */
+  /* the stage's data, set by the caller before factor (matrices) and solve (vectors) */
+  double *R, *S, *Q, *A, *B;          /* nu x nu, nu x nx, nx x nx, nxn x nx, nxn x nu */
+  double *r, *q, *b;                  /* nu, nx, nxn */
+  int ne;                             /* equality rows of this stage */
+  double *Eu, *Ex, *e;                /* ne x nu, ne x nx (leading dimension ld_rows), ne */
+  /* the factorization */
+  int m, rank, mh, rank_h;            /* stacked rows, their rank in u, rows propagated */
+  double *Quu, *Qux, *K, *P, *Lyy;    /* nu x nu, nu x nx, nu x nx, nx x nx, (nu-rank)^2 */
+  double *Fu, *tau, *Qh, *X12;        /* QR of Gu' (nu x m), its reflectors, Q (nu x nu) */
+  double *H, *C3;                     /* the constraint-to-go (mh x nx), dependent rows */
+  int *perm, *perm_h;                 /* pivots of the QR of Gu' and of the propagated rows */
+  /* the vectors of a solve */
+  double *k, *p, *h, *qu, *g, *hfull; /* nu, nx, mh, nu, m, m */
+  /* the solution */
+  double *u, *x, *lam, *mu, *nu_h;    /* nu, nx, nx (costate of this stage's x), ne, mh */
+} ic_lq_stage;
+
+typedef struct {
+  int N;
+  int ld_rows;             /* leading dimension of Eu, Ex (the most rows a stage can have) */
+  ic_lq_stage* stages;     /* N + 1 of them */
+  double* work;            /* scratch: at least 4 * (max m) + 4 * (max nx + max nu) doubles */
+  double* work_mat;        /* scratch: (max m) * (max nx + max nu) doubles */
+  /* the x_0 problem: minimize 1/2 x'P_0 x + p_0'x  s.t.  H_0 x + h_0 = 0 */
+  double *F0, *tau0, *Q0, *L0;   /* QR of H_0' (nx x mh), Q (nx x nx), chol of the rest */
+  int *perm0;
+  int rank0;
+} ic_lq;
+
+typedef struct {
+  double* d;
+  int nd, capd;
+  int* i;
+  int ni, capi;
+  int failed;
+} ic_arena;
+
+enum {
+  IC_QP_SOLVED = 0, IC_QP_MAX_ITER = 1, IC_QP_INFEASIBLE = 2, IC_QP_NOT_CONVEX = 3,
+  IC_QP_NOT_FINITE = 4
+};
+/* what an entry is: bounded below, above, both, or an equality */
+#define IC_HAS_LOWER 1
+#define IC_HAS_UPPER 2
+#define IC_IS_EQUAL 4
+/* an active set entry: inactive, at its lower bound, at its upper bound */
+#define IC_AT_LOWER 1
+#define IC_AT_UPPER 2
+
+typedef struct {
+  int nx, nu, nxn, ng, nc;              /* nc = nu + nx + ng entries */
+  double *R, *S, *Q, *r, *q, *A, *B, *b;
+  double *lb, *ub;                      /* bounds of every entry: u's, x's, the rows' */
+  double *D, *C;                        /* the rows: ng x nu, ng x nx (leading dimension ng) */
+  /* the solution: primal, the costate of x_k, the multiplier of every entry */
+  double *u, *x, *lam, *mu;
+  /* the interior point's per-entry state */
+  double *y, *tl, *tu, *zl, *zu, *dtl, *dtu, *dzl, *dzu, *wrk;
+  double *du, *dx, *dlam, *dnu, *nu_eq;
+  int *kind, *active;
+} ic_qp_stage;
+
+typedef struct {
+  int N;
+  ic_qp_stage* stages;
+  ic_lq lq;
+  /* options */
+  int max_iter, max_active_set;
+  double tol;
+  /* statistics of the last solve */
+  int iterations, active_set_iterations, used_ipm;
+} ic_qp;
+
+enum {
+  IC_SQP_SOLVED = 0, IC_SQP_MAX_ITER = 1, IC_SQP_NOT_FINITE = 2, IC_SQP_ERROR = 3,
+  IC_SQP_INFEASIBLE = 4, IC_SQP_LINE_SEARCH = 5, IC_SQP_TIME = 6, IC_SQP_RTI = 7
+};
+
+typedef struct {
+  double *x, *u, *ps;            /* the iterate and the stage's parameters */
+  double *x_try, *u_try;         /* a line search's trial point */
+  double *F, *g, *F_try, *g_try; /* dynamics and constraints at the iterate, at the trial */
+  double l, l_try;               /* the cost */
+  double *lam;                   /* multiplier of this stage's dynamics (size of x_{k+1}) */
+  double *mu;                    /* multipliers of its entries: u, x, rows (CasADi's signs) */
+  double *lbx, *ubx, *lbu, *ubu, *lg, *ug;
+  /* the last good solution: where a solve after a failure starts */
+  double *x_good, *u_good, *lam_good, *mu_good;
+} ic_sqp_stage;
+
+typedef struct {
+  double tol_stationarity, tol_feasibility, tol_complementarity;
+  int max_iter;
+  double max_time;         /* seconds; 0: no limit */
+  int rti;                 /* one QP per solve, no line search */
+  int hessian;             /* 1: exact (regularized where indefinite), 0: Gauss-Newton */
+  int shift;               /* a hot start shifts the trajectory by one stage */
+} ic_sqp_options;
+
+typedef struct {
+  int status, iterations, qp_iterations;
+  double objective, primal, dual, complementarity, regularization;
+  double time_derivatives, time_qp, time_globalization;
+} ic_sqp_stats;
+
+typedef struct {
+  int N;
+  void* ctx;               /* the glue's context (the controller) */
+  ic_sqp_stage* stages;
+  ic_qp qp;
+  ic_sqp_options options;
+  ic_sqp_stats stats;
+  double merit_weight, reg_last;
+  int have_good, warm_qp;
+} ic_sqp;
+
+/* ---- the memory of ic_sqp_setup, per stage and once (exactly what the setup functions
+ * cut; tests/c/runtime/memory_check.c checks that the two agree) ---- */
+#define IC_M1(n) ((n) > 0 ? (n) : 1)
+/* a stage with nx, nu, ng, the next stage's nx (nn), nps stage parameters, and L the most
+ * entries (nu + nx + ng) of any stage */
+#define IC_LQ_STAGE_DOUBLES(nx, nu, nn, L) \
+  (IC_M1((nu) * (nu)) * 4 + IC_M1((nu) * (nx)) * 3 + IC_M1((nx) * (nx)) * 3 + \
+   IC_M1((nn) * (nx)) + IC_M1((nn) * (nu)) + IC_M1(nu) * 4 + IC_M1(nx) * 6 + IC_M1(nn) + \
+   IC_M1((L) * (nu)) + IC_M1((L) * (nx)) + IC_M1(L) * 2 + IC_M1((nu) * ((L) + (nn))) * 2 + \
+   IC_M1((nu) + 1) + IC_M1((nx) * ((L) + (nn))) + IC_M1((L) + (nn)) * 2)
+#define IC_LQ_STAGE_INTS(nx, nu, nn, L) (IC_M1((L) + (nn)) * 2)
+#define IC_QP_STAGE_DOUBLES(nx, nu, ng, nn) \
+  (IC_M1((nu) * (nu)) + IC_M1((nu) * (nx)) + IC_M1((nx) * (nx)) + IC_M1(nu) * 3 + \
+   IC_M1(nx) * 5 + IC_M1((nn) * (nx)) + IC_M1((nn) * (nu)) + IC_M1(nn) + \
+   IC_M1((ng) * (nu)) + IC_M1((ng) * (nx)) + IC_M1((nu) + (nx) + (ng)) * 14 + \
+   IC_M1(2 * ((nu) + (nx) + (ng)) + (nu) + (nx)))
+#define IC_QP_STAGE_INTS(nx, nu, ng, nn) (IC_M1((nu) + (nx) + (ng)) * 2)
+#define IC_SQP_STAGE_DOUBLES(nx, nu, ng, nn, nps) \
+  (IC_M1(nx) * 5 + IC_M1(nu) * 5 + IC_M1(nps) + IC_M1(nn) * 4 + IC_M1(ng) * 4 + \
+   IC_M1((nx) + (nu) + (ng)) * 2)
+#define IC_STAGE_DOUBLES(nx, nu, ng, nn, nps, L) \
+  (IC_LQ_STAGE_DOUBLES(nx, nu, nn, L) + IC_QP_STAGE_DOUBLES(nx, nu, ng, nn) + \
+   IC_SQP_STAGE_DOUBLES(nx, nu, ng, nn, nps))
+#define IC_STAGE_INTS(nx, nu, ng, nn, L) \
+  (IC_LQ_STAGE_INTS(nx, nu, nn, L) + IC_QP_STAGE_INTS(nx, nu, ng, nn))
+/* once: the recursion's scratch and the x_0 problem, for the largest nx, nu and L */
+#define IC_GLOBAL_DOUBLES(nx, nu, L) \
+  (IC_M1(6 * ((L) + 2 * (nx) + (nu)) * ((nx) + (nu) + 2) + 64) + \
+   IC_M1(((L) + (nx) + 1) * ((nx) + (nu) + 1)) + IC_M1((nx) * (nx)) * 3 + IC_M1((nx) + 1))
+#define IC_GLOBAL_INTS(nx, nu, L) (IC_M1(nx))
+
+#endif /* IMPACTC_RUNTIME_H */

@@ -1,0 +1,488 @@
+/* impactc runtime: SQP for the stage-form OCP, over the stage QP solver.
+ *
+ * The problem comes from the generated glue of the exported controller, through these
+ * functions (defined before this file is included):
+ *   ic_ocp_parameters(ctx, k, p, ps)                    stage k's parameters from p
+ *   ic_ocp_bounds(ctx, k, ps, lbx, ubx, lbu, ubu, lg, ug)
+ *   ic_ocp_eval(ctx, k, x, u, ps, F, &l, g)             dynamics, cost, constraints
+ *   ic_ocp_linearize(ctx, k, x, u, ps, lam, mu_g, sigma, qp_stage, F, &l, g, hessian)
+ *       the same with their derivatives, written into the QP stage: A, B, r (grad_u l),
+ *       q (grad_x l), D (dg/du), C (dg/dx) and, if hessian, R, S, Q: the Hessian of the
+ *       Lagrangian sigma l + lam'F + mu_g'g (or a Gauss-Newton one, as the glue chooses)
+ * Each returns 0 on success.
+ *
+ * Globalization: an l1 merit function, f + nu (|gaps|_1 + row violations), with a backtracking
+ * line search (Nocedal and Wright, ch. 18); the iterate stays within its bounds. Convergence is
+ * decided on the KKT residuals, scaled as Ipopt scales them: stationarity, primal feasibility,
+ * complementarity, each against its tolerance. Hessians that the QP finds indefinite are
+ * regularized by a multiple of the identity, increased until the recursion is convex (the
+ * inertia correction of Ipopt and FATROP). */
+
+IC_STATIC void ic_ocp_parameters(void* ctx, int k, const double* p, double* ps);
+IC_STATIC int ic_ocp_bounds(void* ctx, int k, const double* ps, double* lbx, double* ubx,
+                            double* lbu, double* ubu, double* lg, double* ug);
+IC_STATIC int ic_ocp_eval(void* ctx, int k, const double* x, const double* u, const double* ps,
+                          double* F, double* l, double* g);
+IC_STATIC int ic_ocp_linearize(void* ctx, int k, const double* x, const double* u,
+                               const double* ps, const double* lam, const double* mu_g,
+                               double sigma, ic_qp_stage* qs, double* F, double* l, double* g,
+                               int hessian);
+IC_STATIC double ic_now(void);
+IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp);
+
+/* ---- pieces ---- */
+
+IC_STATIC int ic_all_finite(int n, const double* v) {
+  int i;
+  for (i = 0; i < n; ++i) if (!(v[i] - v[i] == 0.0)) return 0;
+  return 1;
+}
+
+/* The iterate inside its bounds: every step then keeps it there (the bounds are the QP's). */
+IC_STATIC void ic_sqp_project(ic_sqp* sqp) {
+  int k, i;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    for (i = 0; i < q->nu; ++i) s->u[i] = fmin(fmax(s->u[i], s->lbu[i]), s->ubu[i]);
+    for (i = 0; i < q->nx; ++i) s->x[i] = fmin(fmax(s->x[i], s->lbx[i]), s->ubx[i]);
+  }
+}
+
+IC_STATIC int ic_sqp_load(ic_sqp* sqp, const double* p) {
+  int k;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    ic_ocp_parameters(sqp->ctx, k, p, s->ps);
+    if (ic_ocp_bounds(sqp->ctx, k, s->ps, s->lbx, s->ubx, s->lbu, s->ubu, s->lg, s->ug))
+      return IC_SQP_ERROR;
+  }
+  return IC_SQP_SOLVED;
+}
+
+/* Linearize every stage at the iterate, with the current multipliers */
+IC_STATIC int ic_sqp_linearize(ic_sqp* sqp, int hessian) {
+  int k;
+  double t0 = ic_now();
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    ic_qp_stage* q = &sqp->qp.stages[k];
+    const double* mu_g = s->mu + q->nu + q->nx;
+    if (ic_ocp_linearize(sqp->ctx, k, s->x, s->u, s->ps, s->lam, mu_g, 1.0, q, s->F, &s->l,
+                         s->g, hessian)) return IC_SQP_ERROR;
+  }
+  sqp->stats.time_derivatives += ic_now() - t0;
+  return IC_SQP_SOLVED;
+}
+
+/* The QP of the step: bounds and rows relative to the iterate, the dynamics' gaps */
+IC_STATIC void ic_sqp_qp_vectors(ic_sqp* sqp) {
+  int k, i;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    ic_qp_stage* q = &sqp->qp.stages[k];
+    for (i = 0; i < q->nu; ++i) {
+      q->lb[i] = s->lbu[i] - s->u[i];
+      q->ub[i] = s->ubu[i] - s->u[i];
+      if (s->lbu[i] == s->ubu[i]) q->lb[i] = q->ub[i];  /* an equality stays one */
+    }
+    for (i = 0; i < q->nx; ++i) {
+      q->lb[q->nu + i] = s->lbx[i] - s->x[i];
+      q->ub[q->nu + i] = s->ubx[i] - s->x[i];
+      if (s->lbx[i] == s->ubx[i]) q->lb[q->nu + i] = q->ub[q->nu + i];
+    }
+    for (i = 0; i < q->ng; ++i) {
+      q->lb[q->nu + q->nx + i] = s->lg[i] - s->g[i];
+      q->ub[q->nu + q->nx + i] = s->ug[i] - s->g[i];
+      if (s->lg[i] == s->ug[i]) q->lb[q->nu + q->nx + i] = q->ub[q->nu + q->nx + i];
+    }
+    if (k < sqp->N) {
+      const ic_sqp_stage* n = &sqp->stages[k + 1];
+      for (i = 0; i < q->nxn; ++i) q->b[i] = s->F[i] - n->x[i];
+    }
+  }
+}
+
+/* the violation of a value against its bounds */
+IC_STATIC double ic_violation(double v, double lo, double hi) {
+  return v < lo ? lo - v : (v > hi ? v - hi : 0.0);
+}
+
+/* KKT residuals at the iterate, from the linearization (its gradients and Jacobians) and the
+ * current multipliers, scaled as Ipopt does (by the size of the multipliers). */
+IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
+  int k, i, j, n_mult = 0;
+  double primal = 0.0, dual = 0.0, comp = 0.0, mult = 0.0, s_d;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    ic_qp_stage* q = &sqp->qp.stages[k];
+    double* gu = q->wrk;          /* the stationarity residual, u then x */
+    double* gx = q->wrk + q->nu;
+    ic_copy(q->nu, q->r, gu);
+    ic_copy(q->nx, q->q, gx);
+    if (k < sqp->N) {
+      ic_gemv_t(q->nxn, q->nu, 1.0, q->B, q->nxn, s->lam, 1.0, gu);
+      ic_gemv_t(q->nxn, q->nx, 1.0, q->A, q->nxn, s->lam, 1.0, gx);
+      for (i = 0; i < q->nxn; ++i)
+        primal = fmax(primal, fabs(s->F[i] - sqp->stages[k + 1].x[i]));
+      for (i = 0; i < q->nxn; ++i, ++n_mult) mult += fabs(s->lam[i]);
+    }
+    if (k > 0) {
+      const ic_sqp_stage* prev = &sqp->stages[k - 1];
+      for (i = 0; i < q->nx; ++i) gx[i] -= prev->lam[i];
+    }
+    for (i = 0; i < q->nu; ++i) gu[i] += s->mu[i];
+    for (i = 0; i < q->nx; ++i) gx[i] += s->mu[q->nu + i];
+    for (j = 0; j < q->ng; ++j) {
+      double mj = s->mu[q->nu + q->nx + j];
+      for (i = 0; i < q->nu; ++i) gu[i] += q->D[j + i * q->ng] * mj;
+      for (i = 0; i < q->nx; ++i) gx[i] += q->C[j + i * q->ng] * mj;
+      primal = fmax(primal, ic_violation(s->g[j], s->lg[j], s->ug[j]));
+    }
+    for (i = 0; i < q->nu + q->nx; ++i) dual = fmax(dual, fabs(q->wrk[i]));
+    /* complementarity: a multiplier times the distance to the bound it pushes against */
+    for (i = 0; i < q->nc; ++i, ++n_mult) {
+      double m = s->mu[i], v, lo, hi;
+      mult += fabs(m);
+      if (i < q->nu) v = s->u[i], lo = s->lbu[i], hi = s->ubu[i];
+      else if (i < q->nu + q->nx) v = s->x[i - q->nu], lo = s->lbx[i - q->nu],
+                                  hi = s->ubx[i - q->nu];
+      else v = s->g[i - q->nu - q->nx], lo = s->lg[i - q->nu - q->nx],
+           hi = s->ug[i - q->nu - q->nx];
+      if (i < q->nu + q->nx) primal = fmax(primal, ic_violation(v, lo, hi));
+      if (m > 0) comp = fmax(comp, hi < HUGE_VAL ? m * fmax(hi - v, 0.0) : m);
+      if (m < 0) comp = fmax(comp, lo > -HUGE_VAL ? -m * fmax(v - lo, 0.0) : -m);
+    }
+  }
+  s_d = fmax(100.0, n_mult ? mult / n_mult : 0.0) / 100.0;
+  sqp->stats.primal = primal;
+  sqp->stats.dual = dual / s_d;
+  sqp->stats.complementarity = comp / s_d;
+}
+
+IC_STATIC int ic_sqp_converged(const ic_sqp* sqp) {
+  const ic_sqp_stats* st = &sqp->stats;
+  return st->primal <= sqp->options.tol_feasibility &&
+         st->dual <= sqp->options.tol_stationarity &&
+         st->complementarity <= sqp->options.tol_complementarity;
+}
+
+/* The step's QP, regularized until its recursion is convex */
+IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
+  int status, k, i, attempt;
+  double t0 = ic_now(), reg = 0.0;
+  for (attempt = 0; attempt < 12; ++attempt) {
+    status = ic_qp_solve(&sqp->qp, sqp->warm_qp);
+    sqp->stats.qp_iterations += sqp->qp.iterations + sqp->qp.active_set_iterations;
+    if (status != IC_QP_NOT_CONVEX) break;
+    {
+      double next = reg == 0.0 ? (sqp->reg_last > 0 ? fmax(1e-8, sqp->reg_last / 3) : 1e-4)
+                               : 8.0 * reg;
+      for (k = 0; k <= sqp->N; ++k) {
+        ic_qp_stage* q = &sqp->qp.stages[k];
+        for (i = 0; i < q->nu; ++i) q->R[i + i * q->nu] += next - reg;
+        for (i = 0; i < q->nx; ++i) q->Q[i + i * q->nx] += next - reg;
+      }
+      reg = next;
+    }
+  }
+  sqp->reg_last = reg;
+  sqp->stats.regularization = reg;
+  sqp->stats.time_qp += ic_now() - t0;
+  if (status == IC_QP_SOLVED || status == IC_QP_MAX_ITER) sqp->warm_qp = 1;
+  return status;
+}
+
+/* l1 merit: cost + weight * (|gaps|_1 + the rows' violations), at the iterate or the trial */
+IC_STATIC double ic_sqp_merit(const ic_sqp* sqp, int trial, double* cost) {
+  int k, i;
+  double f = 0.0, theta = 0.0;
+  for (k = 0; k <= sqp->N; ++k) {
+    const ic_sqp_stage* s = &sqp->stages[k];
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    const double* F = trial ? s->F_try : s->F;
+    const double* g = trial ? s->g_try : s->g;
+    f += trial ? s->l_try : s->l;
+    if (k < sqp->N) {
+      const double* xn = trial ? sqp->stages[k + 1].x_try : sqp->stages[k + 1].x;
+      for (i = 0; i < q->nxn; ++i) theta += fabs(F[i] - xn[i]);
+    }
+    for (i = 0; i < q->ng; ++i) theta += ic_violation(g[i], s->lg[i], s->ug[i]);
+  }
+  *cost = f;
+  return f + sqp->merit_weight * theta;
+}
+
+IC_STATIC int ic_sqp_evaluate_trial(ic_sqp* sqp, double alpha) {
+  int k, i;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    for (i = 0; i < q->nu; ++i) s->u_try[i] = s->u[i] + alpha * q->u[i];
+    for (i = 0; i < q->nx; ++i) s->x_try[i] = s->x[i] + alpha * q->x[i];
+  }
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    if (ic_ocp_eval(sqp->ctx, k, s->x_try, s->u_try, s->ps, s->F_try, &s->l_try, s->g_try))
+      return IC_SQP_ERROR;
+  }
+  return IC_SQP_SOLVED;
+}
+
+/* Accept a step of length alpha: the point, and the multipliers moved as far towards the
+ * QP's (which are full multipliers, not steps). */
+IC_STATIC void ic_sqp_accept(ic_sqp* sqp, double alpha) {
+  int k, i;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    ic_copy(q->nu, s->u_try, s->u);
+    ic_copy(q->nx, s->x_try, s->x);
+    if (k < sqp->N) {
+      const double* lam_qp = sqp->qp.stages[k + 1].lam;
+      for (i = 0; i < q->nxn; ++i) s->lam[i] += alpha * (lam_qp[i] - s->lam[i]);
+    }
+    for (i = 0; i < q->nc; ++i) s->mu[i] += alpha * (q->mu[i] - s->mu[i]);
+  }
+}
+
+/* Backtracking on the l1 merit function; the weight covers the QP's multipliers. */
+IC_STATIC int ic_sqp_line_search(ic_sqp* sqp) {
+  int k;
+  double t0 = ic_now(), largest = 0.0, slope = 0.0, cost, phi, alpha = 1.0, theta;
+  for (k = 0; k <= sqp->N; ++k) {
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    if (k < sqp->N) largest = fmax(largest, ic_norm_inf(q->nxn, sqp->qp.stages[k + 1].lam));
+    largest = fmax(largest, ic_norm_inf(q->ng, q->mu + q->nu + q->nx));
+    slope += ic_dot(q->nu, q->r, q->u) + ic_dot(q->nx, q->q, q->x);
+  }
+  if (sqp->merit_weight < 1.1 * largest) sqp->merit_weight = 1.5 * largest + 1e-8;
+  phi = ic_sqp_merit(sqp, 0, &cost);
+  theta = (phi - cost) / (sqp->merit_weight > 0 ? sqp->merit_weight : 1.0);
+  slope -= sqp->merit_weight * theta;  /* the step satisfies the linearized constraints */
+  for (;;) {
+    double cost_try, phi_try;
+    if (ic_sqp_evaluate_trial(sqp, alpha) != IC_SQP_SOLVED) return IC_SQP_ERROR;
+    phi_try = ic_sqp_merit(sqp, 1, &cost_try);
+    if (phi_try == phi_try &&
+        (phi_try <= phi + 1e-4 * alpha * fmin(slope, 0.0) ||
+         fabs(phi_try - phi) <= 1e-14 * (1.0 + fabs(phi)))) break;
+    alpha *= 0.5;
+    if (alpha < 1e-10) {
+      sqp->stats.time_globalization += ic_now() - t0;
+      return IC_SQP_LINE_SEARCH;
+    }
+  }
+  ic_sqp_accept(sqp, alpha);
+  sqp->stats.time_globalization += ic_now() - t0;
+  return IC_SQP_SOLVED;
+}
+
+IC_STATIC void ic_sqp_keep_good(ic_sqp* sqp) {
+  int k;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    ic_copy(q->nx, s->x, s->x_good);
+    ic_copy(q->nu, s->u, s->u_good);
+    ic_copy(q->nxn, s->lam, s->lam_good);
+    ic_copy(q->nc, s->mu, s->mu_good);
+  }
+  sqp->have_good = 1;
+}
+
+/* After a failure: back to the last good solution (the caller falls back to its guess when
+ * there is none). Returns 1 if there was one. */
+IC_STATIC int ic_sqp_recover(ic_sqp* sqp) {
+  int k;
+  if (!sqp->have_good) return 0;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    ic_copy(q->nx, s->x_good, s->x);
+    ic_copy(q->nu, s->u_good, s->u);
+    ic_copy(q->nxn, s->lam_good, s->lam);
+    ic_copy(q->nc, s->mu_good, s->mu);
+  }
+  return 1;
+}
+
+/* The iterate and multipliers shifted by one stage (a hot start of a closed loop whose sample
+ * time is one interval); the last stage keeps its values. */
+IC_STATIC void ic_sqp_shift(ic_sqp* sqp) {
+  int k;
+  for (k = 0; k < sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    const ic_sqp_stage* n = &sqp->stages[k + 1];
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    const ic_qp_stage* qn = &sqp->qp.stages[k + 1];
+    if (q->nx == qn->nx) ic_copy(q->nx, n->x, s->x);
+    if (q->nu == qn->nu) ic_copy(q->nu, n->u, s->u);
+    if (q->nxn == qn->nxn && k + 1 < sqp->N) ic_copy(q->nxn, n->lam, s->lam);
+    if (q->nc == qn->nc) ic_copy(q->nc, n->mu, s->mu);
+  }
+}
+
+IC_STATIC void ic_sqp_reset_multipliers(ic_sqp* sqp) {
+  int k;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    ic_fill(q->nxn, 0.0, s->lam);
+    ic_fill(q->nc, 0.0, s->mu);
+    ic_fill(q->nc, 0.0, sqp->qp.stages[k].mu);
+    {
+      int c;
+      for (c = 0; c < q->nc; ++c) sqp->qp.stages[k].active[c] = 0;
+    }
+  }
+  sqp->warm_qp = 0;
+}
+
+/* ---- the solve ---- */
+
+IC_STATIC void ic_sqp_clear_stats(ic_sqp* sqp) {
+  ic_sqp_stats* st = &sqp->stats;
+  st->iterations = st->qp_iterations = 0;
+  st->time_derivatives = st->time_qp = st->time_globalization = 0.0;
+  st->primal = st->dual = st->complementarity = HUGE_VAL;
+  st->regularization = 0.0;
+  sqp->merit_weight = 0.0;
+}
+
+/* Parameters, bounds, a finite start within its bounds, its linearization and residuals */
+IC_STATIC int ic_sqp_start(ic_sqp* sqp, const double* p) {
+  int k, status;
+  if ((status = ic_sqp_load(sqp, p)) != IC_SQP_SOLVED) return status;
+  for (k = 0; k <= sqp->N; ++k) {
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    const ic_sqp_stage* s = &sqp->stages[k];
+    if (!ic_all_finite(q->nx, s->x) || !ic_all_finite(q->nu, s->u) ||
+        !ic_all_finite(q->nxn, s->lam) || !ic_all_finite(q->nc, s->mu)) {
+      return IC_SQP_NOT_FINITE;
+    }
+  }
+  ic_sqp_project(sqp);
+  return ic_sqp_relinearize(sqp);
+}
+
+IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp) {
+  int k, status;
+  ic_sqp_stats* st = &sqp->stats;
+  if ((status = ic_sqp_linearize(sqp, sqp->options.hessian)) != IC_SQP_SOLVED) return status;
+  st->objective = 0.0;
+  for (k = 0; k <= sqp->N; ++k) st->objective += sqp->stages[k].l;
+  if (!(st->objective - st->objective == 0.0)) return IC_SQP_NOT_FINITE;
+  ic_sqp_residuals(sqp);
+  return IC_SQP_SOLVED;
+}
+
+/* One step: the QP, then the line search (or, in real-time iterations, the full step) */
+IC_STATIC int ic_sqp_step(ic_sqp* sqp, int full_step) {
+  int status;
+  ic_sqp_qp_vectors(sqp);
+  status = ic_sqp_step_qp(sqp);
+  if (status == IC_QP_INFEASIBLE) return IC_SQP_INFEASIBLE;
+  if (status != IC_QP_SOLVED && status != IC_QP_MAX_ITER)
+    return status == IC_QP_NOT_FINITE ? IC_SQP_NOT_FINITE : IC_SQP_ERROR;
+  if (!full_step) return ic_sqp_line_search(sqp);
+  if ((status = ic_sqp_evaluate_trial(sqp, 1.0)) != IC_SQP_SOLVED) return status;
+  ic_sqp_accept(sqp, 1.0);
+  return IC_SQP_SOLVED;
+}
+
+/* Solve from the iterate in the stages (the caller put the start there) with parameters p;
+ * the iterate ends at the last accepted point. */
+IC_STATIC int ic_sqp_solve(ic_sqp* sqp, const double* p) {
+  int it, status;
+  double start = ic_now();
+  ic_sqp_clear_stats(sqp);
+  status = ic_sqp_start(sqp, p);
+  for (it = 0; status == IC_SQP_SOLVED; ++it) {
+    sqp->stats.iterations = it;
+    if (ic_sqp_converged(sqp)) break;
+    if (it >= sqp->options.max_iter) {
+      status = IC_SQP_MAX_ITER;
+      break;
+    }
+    if (sqp->options.max_time > 0 && ic_now() - start > sqp->options.max_time) {
+      status = IC_SQP_TIME;
+      break;
+    }
+    if ((status = ic_sqp_step(sqp, 0)) == IC_SQP_SOLVED) status = ic_sqp_relinearize(sqp);
+  }
+  if (status == IC_SQP_SOLVED) ic_sqp_keep_good(sqp);
+  return sqp->stats.status = status;
+}
+
+/* Real-time iterations, in two phases: prepare linearizes at the iterate before the
+ * measurement is known (with the parameters then); feedback, once x_current is in p, updates
+ * stage 0's bounds, solves the QP and takes the full step: the latency is the QP alone.
+ * The status is IC_SQP_RTI (one step, not a claim of convergence), or IC_SQP_SOLVED when the
+ * prepared point already met the tolerances. */
+IC_STATIC int ic_sqp_prepare(ic_sqp* sqp, const double* p) {
+  ic_sqp_clear_stats(sqp);
+  return sqp->stats.status = ic_sqp_start(sqp, p);
+}
+
+IC_STATIC int ic_sqp_feedback(ic_sqp* sqp, const double* p) {
+  int status;
+  ic_sqp_stage* s = &sqp->stages[0];
+  if (sqp->stats.status != IC_SQP_SOLVED) return sqp->stats.status;
+  ic_ocp_parameters(sqp->ctx, 0, p, s->ps);
+  if (ic_ocp_bounds(sqp->ctx, 0, s->ps, s->lbx, s->ubx, s->lbu, s->ubu, s->lg, s->ug))
+    return sqp->stats.status = IC_SQP_ERROR;
+  status = ic_sqp_step(sqp, 1);
+  if (status == IC_SQP_SOLVED) {
+    sqp->stats.iterations = 1;
+    status = IC_SQP_RTI;
+  }
+  return sqp->stats.status = status;
+}
+
+/* ---- memory ---- */
+
+IC_STATIC int ic_sqp_setup(ic_sqp* sqp, int N, const int* nx, const int* nu, const int* ng,
+                           int nps, ic_sqp_stage* stages, ic_qp_stage* qp_stages,
+                           ic_lq_stage* lq_stages, ic_arena* a) {
+  int k;
+  sqp->N = N;
+  sqp->stages = stages;
+  sqp->options.tol_stationarity = 1e-8;
+  sqp->options.tol_feasibility = 1e-8;
+  sqp->options.tol_complementarity = 1e-8;
+  sqp->options.max_iter = 50;
+  sqp->options.max_time = 0.0;
+  sqp->options.rti = 0;
+  sqp->options.hessian = 1;
+  sqp->options.shift = 0;
+  sqp->have_good = sqp->warm_qp = 0;
+  sqp->reg_last = 0.0;
+  if (ic_qp_setup(&sqp->qp, N, nx, nu, ng, qp_stages, lq_stages, a) != 0) return -1;
+  for (k = 0; k <= N; ++k) {
+    ic_sqp_stage* s = &stages[k];
+    int n = nx[k], u = nu[k], nn = k < N ? nx[k + 1] : 0, g = ng[k], nc = n + u + g;
+    s->x = ic_take(a, n);
+    s->u = ic_take(a, u);
+    s->ps = ic_take(a, nps);
+    s->x_try = ic_take(a, n);
+    s->u_try = ic_take(a, u);
+    s->F = ic_take(a, nn);
+    s->g = ic_take(a, g);
+    s->F_try = ic_take(a, nn);
+    s->g_try = ic_take(a, g);
+    s->lam = ic_take(a, nn);
+    s->mu = ic_take(a, nc);
+    s->lbx = ic_take(a, n);
+    s->ubx = ic_take(a, n);
+    s->lbu = ic_take(a, u);
+    s->ubu = ic_take(a, u);
+    s->lg = ic_take(a, g);
+    s->ug = ic_take(a, g);
+    s->x_good = ic_take(a, n);
+    s->u_good = ic_take(a, u);
+    s->lam_good = ic_take(a, nn);
+    s->mu_good = ic_take(a, nc);
+  }
+  return a->failed ? -1 : 0;
+}
