@@ -197,11 +197,17 @@ def random_qp(rng: np.random.Generator, N: int, nx: int, nu: int, ng: int, width
         some = rng.random(nx) < 0.4
         lb[u:u + nx][some] = -2 * width * rng.uniform(0.5, 1.5, some.sum())
         ub[u:u + nx][some] = 2 * width * rng.uniform(0.5, 1.5, some.sum())
-        if k == 0 and x0_fixed:
-            lb[u:u + nx] = ub[u:u + nx] = 0.5 * rng.standard_normal(nx)
         D, C = rng.standard_normal((g, u)), rng.standard_normal((g, nx))
         lb[u + nx:u + nx + ng] = -width * rng.uniform(1, 3, ng)
         ub[u + nx:u + nx + ng] = width * rng.uniform(1, 3, ng)
+        # some entries bounded on one side only
+        one_sided = np.zeros(u + nx + g, dtype=bool)
+        one_sided[:u + nx + ng] = rng.random(u + nx + ng) < 0.25
+        upper_only = rng.random(u + nx + g) < 0.5
+        lb[one_sided & upper_only] = -np.inf
+        ub[one_sided & ~upper_only] = np.inf
+        if k == 0 and x0_fixed:
+            lb[u:u + nx] = ub[u:u + nx] = 0.5 * rng.standard_normal(nx)
         if terminal and k == N:
             lb[u + nx + ng:] = ub[u + nx + ng:] = 0.1 * rng.standard_normal(terminal)
         A = np.eye(nx) + 0.3 * rng.standard_normal((nx, nx)) if k < N else None

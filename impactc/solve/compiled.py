@@ -7,6 +7,7 @@ hash, its method, impactc's version and the C compiler.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import os
@@ -33,11 +34,25 @@ def cache_root() -> Path:
     return Path(configured) if configured else Path.home() / ".cache" / "impactc"
 
 
+@functools.cache
+def _code_hash() -> str:
+    """impactc's own code that shapes an export: a changed template or runtime file makes a
+    new cache entry even within one version."""
+    package = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    for path in sorted(package.rglob("*")):
+        if path.suffix in (".py", ".j2", ".c", ".h") and path.is_file():
+            digest.update(path.relative_to(package).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
 def cache_key(nlp: Nlp) -> str:
     digest = hashlib.sha256()
     problem = nlp.problem
     for part in (problem.source_hash, repr(nlp.method), repr(problem.solver.options),
-                 __version__, os.environ.get("CC", "cc"), os.environ.get("CFLAGS", "")):
+                 __version__, _code_hash(), os.environ.get("CC", "cc"),
+                 os.environ.get("CFLAGS", "")):
         digest.update(part.encode())
     return digest.hexdigest()[:20]
 
@@ -53,7 +68,7 @@ def compiled_folder(nlp: Nlp) -> Path:
     return folder
 
 
-def load_controller(folder: Path, name: str) -> Any:
+def load_controller(folder: Path, name: str, verbose: bool = False) -> Any:
     """A controller of the exported folder, through its bindings module."""
     spec = importlib.util.spec_from_file_location(f"impactc_compiled_{folder.name}",
                                                   folder / f"{name}.py")
@@ -63,7 +78,7 @@ def load_controller(folder: Path, name: str) -> Any:
         module = importlib.util.module_from_spec(spec)
         sys.modules[spec.name] = module
         spec.loader.exec_module(module)
-    return getattr(module, class_name(name))()
+    return getattr(module, class_name(name))(verbose=verbose)
 
 
 class CompiledBackend:
@@ -72,7 +87,8 @@ class CompiledBackend:
     def __init__(self, nlp: Nlp):
         self.nlp = nlp
         self.folder = compiled_folder(nlp)
-        self.m = load_controller(self.folder, nlp.problem.name)
+        verbose = bool(nlp.problem.solver.options.get("print_level", 0))
+        self.m = load_controller(self.folder, nlp.problem.name, verbose)
 
     def solve(self, w0: np.ndarray | None, p: np.ndarray, hot: bool) -> tuple[Any, ...]:
         """(w, the solver's status, iterations): a hot start from the controller's own last

@@ -29,7 +29,7 @@ RUNTIME = ("impactc_runtime.h", "impactc_dense.c", "impactc_riccati.c", "impactc
 OPTIONS: dict[str, Any] = {
     "max_iter": 50, "max_time": 0.0, "tol_stationarity": 1e-8, "tol_feasibility": 1e-8,
     "tol_complementarity": 1e-8, "hessian": "exact", "rti": False, "shift": False,
-    "qp_max_iter": 50, "qp_tol": 1e-10,
+    "qp_max_iter": 50, "qp_tol": 1e-10, "print_level": 0,
 }
 
 
@@ -140,15 +140,16 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
                    ocp.stage(k).nx_next, int(ocp.stage(k).bounds.size1_in(0)))
                   for k in range(N + 1)]
     L = max(1, max(nx + nu + ng for nx, nu, ng, _, _ in stage_dims))
+    nps_max = max(1, max(d[4] for d in stage_dims))  # every stage gets room for the most
     groups: dict[tuple[int, ...], int] = {}
     for dims in stage_dims:
-        groups[dims] = groups.get(dims, 0) + 1
+        groups[dims[:4]] = groups.get(dims[:4], 0) + 1
     nx_max = max(d[0] for d in stage_dims)
     nu_max = max(d[1] for d in stage_dims)
-    doubles = " + ".join(f"{n} * IC_STAGE_DOUBLES({a}, {b}, {g}, {nn}, {ps}, {L})"
-                         for (a, b, g, nn, ps), n in groups.items())
+    doubles = " + ".join(f"{n} * IC_STAGE_DOUBLES({a}, {b}, {g}, {nn}, {nps_max}, {L})"
+                         for (a, b, g, nn), n in groups.items())
     ints = " + ".join(f"{n} * IC_STAGE_INTS({a}, {b}, {g}, {nn}, {L})"
-                      for (a, b, g, nn, _), n in groups.items())
+                      for (a, b, g, nn), n in groups.items())
     ps_index = [ocp.stage_parameter_index(k) for k in range(N + 1)]
     ps_offset = np.concatenate([[0], np.cumsum([len(i) for i in ps_index])]).astype(int)
     x_nominal = np.concatenate([x for x, _ in ocp.guess])
@@ -166,7 +167,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "stage_nx": _c_ints([d[0] for d in stage_dims]),
         "stage_nu": _c_ints([d[1] for d in stage_dims]),
         "stage_ng": _c_ints([d[2] for d in stage_dims]),
-        "nps_max": max(1, max(d[4] for d in stage_dims)),
+        "nps_max": nps_max,
         "nx_max": max(1, nx_max), "nu_max": max(1, nu_max),
         "memory_doubles": f"{doubles} + IC_GLOBAL_DOUBLES({nx_max}, {nu_max}, {L})",
         "memory_ints": f"{ints} + IC_GLOBAL_INTS({nx_max}, {nu_max}, {L})",

@@ -97,7 +97,10 @@ IC_STATIC void ic_symmetrize(int n, double* A, int lda) {
 }
 
 /* Cholesky A = L L' in place (lower triangle); 0 on success, else the failing column + 1.
- * A pivot below tiny * (1 + the largest diagonal) counts as a failure: not positive definite. */
+ * A pivot below tiny * (1 + the largest diagonal) counts as a failure: not positive definite.
+ * (Relative to the largest diagonal alone would refuse an interior point's late matrices,
+ * whose barrier terms span many orders of magnitude; a nearly singular active set is caught
+ * by the QP's check of its solution instead.) */
 IC_STATIC int ic_potrf(int n, double* A, int lda) {
   int i, j, l;
   double scale = 0.0;

@@ -204,12 +204,42 @@ IC_STATIC int ic_qp_check_active(ic_qp* qp, double tol) {
   return optimal;
 }
 
+/* The stationarity residual of the solution in the stages (its multipliers included),
+ * relative to the size of the gradients: the recursion's own solution is verified too, so that
+ * a nearly singular active set cannot pass for a solution. */
+IC_STATIC double ic_qp_stationarity(ic_qp* qp) {
+  int k, c, i;
+  double worst = 0.0, scale = 1.0;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    double* gu = s->wrk;
+    double* gx = s->wrk + s->nu;
+    ic_copy(s->nu, s->r, gu);
+    ic_copy(s->nx, s->q, gx);
+    scale = fmax(scale, fmax(ic_norm_inf(s->nu, s->r), ic_norm_inf(s->nx, s->q)));
+    ic_gemv_n(s->nu, s->nu, 1.0, s->R, s->nu, s->u, 1.0, gu);
+    ic_gemv_n(s->nu, s->nx, 1.0, s->S, s->nu, s->x, 1.0, gu);
+    ic_gemv_t(s->nu, s->nx, 1.0, s->S, s->nu, s->u, 1.0, gx);
+    ic_gemv_n(s->nx, s->nx, 1.0, s->Q, s->nx, s->x, 1.0, gx);
+    if (k > 0) for (i = 0; i < s->nx; ++i) gx[i] -= s->lam[i];
+    if (k < qp->N) {
+      const ic_qp_stage* n = &qp->stages[k + 1];
+      ic_gemv_t(s->nxn, s->nu, 1.0, s->B, s->nxn, n->lam, 1.0, gu);
+      ic_gemv_t(s->nxn, s->nx, 1.0, s->A, s->nxn, n->lam, 1.0, gx);
+    }
+    for (c = 0; c < s->nc; ++c) if (s->mu[c] != 0.0) ic_entry_add(s, c, s->mu[c], gu, gx);
+    worst = fmax(worst, ic_norm_inf(s->nu + s->nx, s->wrk));
+  }
+  return worst / scale;
+}
+
 IC_STATIC int ic_qp_active_set(ic_qp* qp, int max_iter) {
   int it, status = IC_QP_MAX_ITER;
   for (it = 0; it < max_iter; ++it) {
     ++qp->active_set_iterations;
     status = ic_qp_solve_active(qp);
     if (status != IC_QP_SOLVED) return status;
+    if (!(ic_qp_stationarity(qp) <= 1e3 * qp->tol)) return IC_QP_NOT_CONVEX;
     if (ic_qp_check_active(qp, qp->tol)) return IC_QP_SOLVED;
     status = IC_QP_MAX_ITER;
   }
@@ -444,10 +474,17 @@ IC_STATIC void ic_qp_start(ic_qp* qp) {
     for (c = 0; c < s->nc; ++c) {
       double y = ic_entry_value(s, c, s->u, s->x);
       s->nu_eq[c] = 0.0;
-      s->tl[c] = s->tu[c] = s->zl[c] = s->zu[c] = 1.0;
+      s->tl[c] = s->tu[c] = 1.0;
+      s->zl[c] = s->zu[c] = 0.0;  /* a side without a bound has no multiplier at all */
       s->dtl[c] = s->dtu[c] = s->dzl[c] = s->dzu[c] = 0.0;
-      if (s->kind[c] & IC_HAS_LOWER) s->tl[c] = fmax(y - s->lb[c], 1.0);
-      if (s->kind[c] & IC_HAS_UPPER) s->tu[c] = fmax(s->ub[c] - y, 1.0);
+      if (s->kind[c] & IC_HAS_LOWER) {
+        s->tl[c] = fmax(y - s->lb[c], 1.0);
+        s->zl[c] = 1.0;
+      }
+      if (s->kind[c] & IC_HAS_UPPER) {
+        s->tu[c] = fmax(s->ub[c] - y, 1.0);
+        s->zu[c] = 1.0;
+      }
     }
   }
 }
@@ -485,11 +522,16 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
     if (primal != primal || dual != dual || mu != mu) {
       return it > 0 && ic_qp_diverged(qp, scale) ? IC_QP_INFEASIBLE : IC_QP_NOT_FINITE;
     }
-    if (primal <= qp->tol * scale && dual <= qp->tol * scale && mu <= qp->tol * scale) {
+    /* the residuals' floor is the recursion's accuracy with large barrier terms: they need
+     * not go as low as the complementarity; the polish then makes the solution exact */
+    if (primal <= 100 * qp->tol * scale && dual <= 100 * qp->tol * scale &&
+        mu <= qp->tol * scale) {
       return IC_QP_SOLVED;
     }
     if (primal > qp->tol * scale && ic_qp_diverged(qp, 1e6 * scale)) return IC_QP_INFEASIBLE;
     if ((status = ic_lq_factor(&qp->lq)) != IC_OK) {
+      /* late, the barrier terms span too many orders of magnitude: as far as it goes */
+      if (it > 0 && mu <= 1e-8 * scale && primal <= 1e-6 * scale) return IC_QP_MAX_ITER;
       if (status == IC_NOT_CONVEX && !(it > 0 && ic_qp_diverged(qp, scale))) {
         return IC_QP_NOT_CONVEX;
       }

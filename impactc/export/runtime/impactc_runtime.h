@@ -119,6 +119,7 @@ typedef struct {
   int rti;                 /* one QP per solve, no line search */
   int hessian;             /* 1: exact (regularized where indefinite), 0: Gauss-Newton */
   int shift;               /* a hot start shifts the trajectory by one stage */
+  int print_level;         /* 1: a line per iteration through print */
 } ic_sqp_options;
 
 typedef struct {
@@ -134,8 +135,9 @@ typedef struct {
   ic_qp qp;
   ic_sqp_options options;
   ic_sqp_stats stats;
-  double merit_weight, reg_last;
-  int have_good, warm_qp;
+  double merit_weight, reg_last, last_alpha;
+  int have_good, warm_qp, last_qp_status;
+  int (*print)(const char* format, ...);  /* where print_level sends its lines (or NULL) */
 } ic_sqp;
 
 /* ---- the memory of ic_sqp_setup, per stage and once (exactly what the setup functions

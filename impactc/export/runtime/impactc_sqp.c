@@ -167,14 +167,90 @@ IC_STATIC int ic_sqp_converged(const ic_sqp* sqp) {
          st->complementarity <= sqp->options.tol_complementarity;
 }
 
-/* The step's QP, regularized until its recursion is convex */
+/* print_level 3: the QP in the input format of tests/c/runtime/qp_check.c, for debugging */
+IC_STATIC void ic_qp_dump(const ic_qp* qp, int (*print)(const char* format, ...)) {
+  int k, i;
+  print("QPDUMP %d\n", qp->N);
+  for (k = 0; k <= qp->N; ++k) print("%d ", qp->stages[k].nx);
+  for (k = 0; k <= qp->N; ++k) print("%d ", qp->stages[k].nu);
+  for (k = 0; k <= qp->N; ++k) print("%d ", qp->stages[k].ng);
+  for (k = 0; k <= qp->N; ++k) {
+    const ic_qp_stage* s = &qp->stages[k];
+    const double* parts[12];
+    int sizes[12], p;
+    parts[0] = s->R; sizes[0] = s->nu * s->nu;
+    parts[1] = s->S; sizes[1] = s->nu * s->nx;
+    parts[2] = s->Q; sizes[2] = s->nx * s->nx;
+    parts[3] = s->r; sizes[3] = s->nu;
+    parts[4] = s->q; sizes[4] = s->nx;
+    parts[5] = s->A; sizes[5] = k < qp->N ? s->nxn * s->nx : 0;
+    parts[6] = s->B; sizes[6] = k < qp->N ? s->nxn * s->nu : 0;
+    parts[7] = s->b; sizes[7] = k < qp->N ? s->nxn : 0;
+    parts[8] = s->lb; sizes[8] = s->nc;
+    parts[9] = s->ub; sizes[9] = s->nc;
+    parts[10] = s->D; sizes[10] = s->ng * s->nu;
+    parts[11] = s->C; sizes[11] = s->ng * s->nx;
+    for (p = 0; p < 12; ++p) {
+      for (i = 0; i < sizes[p]; ++i) print("%.17g ", parts[p][i]);
+    }
+  }
+  print("\nQPEND\n");
+}
+
+/* The step's curvature d'Hd (H as the QP has it, regularization included) and |d|^2 */
+IC_STATIC double ic_sqp_curvature(const ic_sqp* sqp, double* norm2) {
+  int k;
+  double c = 0.0;
+  *norm2 = 0.0;
+  for (k = 0; k <= sqp->N; ++k) {
+    const ic_qp_stage* q = &sqp->qp.stages[k];
+    double* t = sqp->qp.stages[k].wrk;  /* [R S; S' Q] [du; dx] */
+    ic_gemv_n(q->nu, q->nu, 1.0, q->R, q->nu, q->u, 0.0, t);
+    ic_gemv_n(q->nu, q->nx, 1.0, q->S, q->nu, q->x, 1.0, t);
+    ic_gemv_t(q->nu, q->nx, 1.0, q->S, q->nu, q->u, 0.0, t + q->nu);
+    ic_gemv_n(q->nx, q->nx, 1.0, q->Q, q->nx, q->x, 1.0, t + q->nu);
+    c += ic_dot(q->nu, q->u, t) + ic_dot(q->nx, q->x, t + q->nu);
+    *norm2 += ic_dot(q->nu, q->u, q->u) + ic_dot(q->nx, q->x, q->x);
+  }
+  return c;
+}
+
+/* The step's QP, regularized by a multiple of the identity while its recursion is not convex
+ * or its step has no positive curvature (the inertia-free test of Chiang and Zavala: with it
+ * the step is a descent direction of the merit function even where an interior point's
+ * barrier hides the Hessian's negative curvature). */
 IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
   int status, k, i, attempt;
   double t0 = ic_now(), reg = 0.0;
-  for (attempt = 0; attempt < 12; ++attempt) {
+  for (attempt = 0; attempt < 16; ++attempt) {
+    double norm2, curvature;
+    if (sqp->options.print_level > 2 && sqp->print) ic_qp_dump(&sqp->qp, sqp->print);
     status = ic_qp_solve(&sqp->qp, sqp->warm_qp);
     sqp->stats.qp_iterations += sqp->qp.iterations + sqp->qp.active_set_iterations;
-    if (status != IC_QP_NOT_CONVEX) break;
+    if (sqp->options.print_level > 1 && sqp->print) {
+      double dual, primal;
+      int kk;
+      for (kk = 0; kk <= sqp->N; ++kk) {  /* the QP's KKT residuals of its own solution */
+        ic_qp_stage* q = &sqp->qp.stages[kk];
+        int c;
+        for (c = 0; c < q->nc; ++c) {
+          q->nu_eq[c] = q->mu[c];
+          q->zu[c] = q->mu[c] > 0 ? q->mu[c] : 0.0;
+          q->zl[c] = q->mu[c] < 0 ? -q->mu[c] : 0.0;
+          q->tl[c] = q->tu[c] = 0.0;
+        }
+      }
+      primal = ic_qp_residuals(&sqp->qp, &dual);
+      sqp->print("     QP %d (reg %.1e): ipm %d, active set %d, used ipm %d; its KKT residuals "
+                 "primal %.2e dual %.2e\n", status, reg, sqp->qp.iterations,
+                 sqp->qp.active_set_iterations, sqp->qp.used_ipm, primal, dual);
+    }
+    if (status == IC_QP_SOLVED || status == IC_QP_MAX_ITER) {
+      curvature = ic_sqp_curvature(sqp, &norm2);
+      if (curvature >= 1e-10 * norm2 || sqp->options.rti) break;
+    } else if (status != IC_QP_NOT_CONVEX) {
+      break;
+    }
     {
       double next = reg == 0.0 ? (sqp->reg_last > 0 ? fmax(1e-8, sqp->reg_last / 3) : 1e-4)
                                : 8.0 * reg;
@@ -189,6 +265,7 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
   sqp->reg_last = reg;
   sqp->stats.regularization = reg;
   sqp->stats.time_qp += ic_now() - t0;
+  sqp->last_qp_status = status;
   if (status == IC_QP_SOLVED || status == IC_QP_MAX_ITER) sqp->warm_qp = 1;
   return status;
 }
@@ -264,6 +341,11 @@ IC_STATIC int ic_sqp_line_search(ic_sqp* sqp) {
     double cost_try, phi_try;
     if (ic_sqp_evaluate_trial(sqp, alpha) != IC_SQP_SOLVED) return IC_SQP_ERROR;
     phi_try = ic_sqp_merit(sqp, 1, &cost_try);
+    if (sqp->options.print_level > 1 && sqp->print) {
+      sqp->print("     alpha %.3e: merit %.10e (at the iterate %.10e, slope %.3e, weight %.3e, "
+                 "cost %.6e -> %.6e)\n", alpha, phi_try, phi, slope, sqp->merit_weight, cost,
+                 cost_try);
+    }
     if (phi_try == phi_try &&
         (phi_try <= phi + 1e-4 * alpha * fmin(slope, 0.0) ||
          fabs(phi_try - phi) <= 1e-14 * (1.0 + fabs(phi)))) break;
@@ -274,6 +356,7 @@ IC_STATIC int ic_sqp_line_search(ic_sqp* sqp) {
     }
   }
   ic_sqp_accept(sqp, alpha);
+  sqp->last_alpha = alpha;
   sqp->stats.time_globalization += ic_now() - t0;
   return IC_SQP_SOLVED;
 }
@@ -398,8 +481,18 @@ IC_STATIC int ic_sqp_solve(ic_sqp* sqp, const double* p) {
   double start = ic_now();
   ic_sqp_clear_stats(sqp);
   status = ic_sqp_start(sqp, p);
+  sqp->last_alpha = 0.0;
+  sqp->last_qp_status = 0;
   for (it = 0; status == IC_SQP_SOLVED; ++it) {
     sqp->stats.iterations = it;
+    if (sqp->options.print_level > 0 && sqp->print) {
+      if (it == 0) sqp->print("  it      objective     primal       dual       comp  alpha"
+                              "    reg   qp    qp its\n");
+      sqp->print("%4d %14.8e %10.3e %10.3e %10.3e %6.4f %6.0e %4d %6d\n", it,
+                 sqp->stats.objective, sqp->stats.primal, sqp->stats.dual,
+                 sqp->stats.complementarity, sqp->last_alpha, sqp->stats.regularization,
+                 sqp->last_qp_status, sqp->stats.qp_iterations);
+    }
     if (ic_sqp_converged(sqp)) break;
     if (it >= sqp->options.max_iter) {
       status = IC_SQP_MAX_ITER;
@@ -456,6 +549,8 @@ IC_STATIC int ic_sqp_setup(ic_sqp* sqp, int N, const int* nx, const int* nu, con
   sqp->options.rti = 0;
   sqp->options.hessian = 1;
   sqp->options.shift = 0;
+  sqp->options.print_level = 0;
+  sqp->print = 0;
   sqp->have_good = sqp->warm_qp = 0;
   sqp->reg_last = 0.0;
   if (ic_qp_setup(&sqp->qp, N, nx, nu, ng, qp_stages, lq_stages, a) != 0) return -1;
