@@ -9,12 +9,12 @@ model: {file: models/cart_pendulum_model.yaml}
 
 parameters:
   x_current: {shape: 4, value: [0, 0.25, 0, 0]}
-  x_ref:     {shape: 4, value: [0.3, 0, 0, 0]}
+  x_ref:     {shape: 4, value: [0, 0, 0, 0]}
   Q:         {shape: 4, value: [10, 10, 0.1, 0.1]}
   R:         {value: 0.05}
 
 horizon:
-  T: 1.5
+  T: 2.0
 
 objective:
   integral: sumsqr(sqrt(Q) * (x - x_ref)) + R*F**2
@@ -22,12 +22,12 @@ objective:
 constraints:
   - {at: t0, expr: x == x_current}
   - {at: tf, expr: x == x_ref}
-  - expr: -15 <= F <= 15
-  - {expr: -0.8 <= pos <= 0.8, include_first: false}
+  - expr: -20 <= F <= 20
+  - {expr: -1 <= pos <= 1, include_first: false}
 
 method:
   type: multiple_shooting
-  N: 30
+  N: 40
   integrator: rk4
   steps: 2
 

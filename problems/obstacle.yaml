@@ -54,4 +54,4 @@ method:
 
 solver:
   name: impactc_sqp
-  options: {print_level: 1}
+

@@ -14,6 +14,10 @@
  *   - a primal-dual interior-point method (Mehrotra's predictor-corrector: one factorization,
  *     two solves per iteration) when the active set is not known, whose solution is then
  *     polished by the active set it identifies.
+ * An entry can be soft (its weight soft[c] > 0): its bounds then hold up to slacks that cost
+ * soft[c] per unit in the objective, eliminated entry by entry inside the interior point (the
+ * l1 elastic mode of an SQP whose QP has no solution: with every entry but u's bounds and x_0
+ * soft, a QP always has one).
  * Multipliers follow CasADi's convention: positive at an upper bound, negative at a lower. */
 
 IC_STATIC double ic_entry_value(const ic_qp_stage* s, int c, const double* u, const double* x) {
@@ -83,9 +87,11 @@ IC_STATIC void ic_entry_row(const ic_qp_stage* s, int c, ic_lq_stage* l, int ld,
   }
 }
 
-/* Classify the entries by their bounds; crossed bounds make the problem infeasible. */
+/* Classify the entries by their bounds; crossed bounds make the problem infeasible (a soft
+ * entry's bounds may be equal: it is two-sided then). */
 IC_STATIC int ic_qp_classify(ic_qp* qp) {
   int k, c;
+  qp->any_soft = 0;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     for (c = 0; c < s->nc; ++c) {
@@ -93,15 +99,27 @@ IC_STATIC int ic_qp_classify(ic_qp* qp) {
       int kind = 0;
       if (lo != lo || hi != hi) return IC_QP_NOT_FINITE;
       if (lo > hi) return IC_QP_INFEASIBLE;
-      if (lo == hi) kind = IC_IS_EQUAL;
+      if (lo == hi && !(s->soft[c] > 0)) kind = IC_IS_EQUAL;
       else {
         if (lo > -HUGE_VAL) kind |= IC_HAS_LOWER;
         if (hi < HUGE_VAL) kind |= IC_HAS_UPPER;
+        if (kind && s->soft[c] > 0) {
+          kind |= IC_IS_SOFT;
+          qp->any_soft = 1;
+        }
       }
       s->kind[c] = kind;
     }
   }
   return IC_QP_SOLVED;
+}
+
+/* The interior point's Hessian weight of one side: z / t for a hard side; for a soft one, the
+ * slack eliminated: z / (t + z s / w) */
+IC_STATIC double ic_side_weight(const ic_qp_stage* s, int c, int side) {
+  double t = s->t[side][c], z = s->z[side][c];
+  if (s->kind[c] & IC_IS_SOFT) return z / (t + z * s->s[side][c] / s->w[side][c]);
+  return z / t;
 }
 
 /* The QP's matrices into the recursion; Hessian terms of the interior point (weights sig)
@@ -126,8 +144,8 @@ IC_STATIC void ic_qp_load_matrices(ic_qp* qp, int use_active, int use_barrier) {
         ++l->ne;
       } else if (use_barrier && kind) {
         double w = 0.0;
-        if (kind & IC_HAS_LOWER) w += s->zl[c] / s->tl[c];
-        if (kind & IC_HAS_UPPER) w += s->zu[c] / s->tu[c];
+        int side;
+        for (side = 0; side < 2; ++side) if (kind & (1 << side)) w += ic_side_weight(s, c, side);
         ic_entry_add_hessian(s, c, w, l);
       }
     }
@@ -248,11 +266,18 @@ IC_STATIC int ic_qp_active_set(ic_qp* qp, int max_iter) {
 
 /* ---- the interior point ---- */
 
-/* residuals at the current point: the recursion's right-hand sides for the Newton step,
- * r_d = stationarity, and the inequalities' primal residuals (in dtl, dtu). Returns the
+/* An entry's two sides: side 0 keeps y - lb >= 0, side 1 ub - y >= 0; g = sign (y - bound) */
+static const double ic_side_sign[2] = {1.0, -1.0};
+
+IC_STATIC double ic_side_bound(const ic_qp_stage* s, int c, int side) {
+  return side ? s->ub[c] : s->lb[c];
+}
+
+/* Residuals at the current point: the recursion's right-hand sides for the Newton step, the
+ * stationarity r_d in its gradient, each side's primal residual g + s - t in res. Returns the
  * largest primal residual; *dual the largest stationarity residual. */
 IC_STATIC double ic_qp_residuals(ic_qp* qp, double* dual) {
-  int k, c, i;
+  int k, c, i, side;
   double primal = 0.0;
   *dual = 0.0;
   for (k = 0; k <= qp->N; ++k) {
@@ -292,14 +317,18 @@ IC_STATIC double ic_qp_residuals(ic_qp* qp, double* dual) {
         if (fabs(y - s->lb[c]) > primal) primal = fabs(y - s->lb[c]);
         continue;
       }
-      ic_entry_add(s, c, s->zu[c] - s->zl[c], l->r, l->q);
-      if (kind & IC_HAS_LOWER) {
-        s->dtl[c] = y - s->lb[c] - s->tl[c];
-        if (fabs(s->dtl[c]) > primal) primal = fabs(s->dtl[c]);
-      }
-      if (kind & IC_HAS_UPPER) {
-        s->dtu[c] = s->ub[c] - y - s->tu[c];
-        if (fabs(s->dtu[c]) > primal) primal = fabs(s->dtu[c]);
+      for (side = 0; side < 2; ++side) {
+        double r;
+        if (!(kind & (1 << side))) continue;
+        ic_entry_add(s, c, -ic_side_sign[side] * s->z[side][c], l->r, l->q);
+        r = ic_side_sign[side] * (y - ic_side_bound(s, c, side)) - s->t[side][c];
+        if (kind & IC_IS_SOFT) {
+          double rs = s->soft[c] - s->z[side][c] - s->w[side][c];
+          r += s->s[side][c];
+          if (fabs(rs) > *dual) *dual = fabs(rs);
+        }
+        s->res[side][c] = r;
+        if (fabs(r) > primal) primal = fabs(r);
       }
     }
     {
@@ -311,40 +340,65 @@ IC_STATIC double ic_qp_residuals(ic_qp* qp, double* dual) {
   return primal;
 }
 
-/* complementarity mu and the number of inequality sides */
+/* complementarity mu and the number of complementary pairs */
 IC_STATIC double ic_qp_mu(const ic_qp* qp, int* count) {
-  int k, c;
+  int k, c, side;
   double sum = 0.0;
   *count = 0;
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
     for (c = 0; c < s->nc; ++c) {
-      if (s->kind[c] & IC_HAS_LOWER) {
-        sum += s->tl[c] * s->zl[c];
+      for (side = 0; side < 2; ++side) {
+        if (!(s->kind[c] & (1 << side))) continue;
+        sum += s->t[side][c] * s->z[side][c];
         ++*count;
-      }
-      if (s->kind[c] & IC_HAS_UPPER) {
-        sum += s->tu[c] * s->zu[c];
-        ++*count;
+        if (s->kind[c] & IC_IS_SOFT) {
+          sum += s->s[side][c] * s->w[side][c];
+          ++*count;
+        }
       }
     }
   }
   return *count ? sum / *count : 0.0;
 }
 
-/* One Newton solve with the complementarity targets (t z + corr - sigma mu): the recursion
- * takes r_d + J'w as gradient, the step lands in du, dx, dlam, dnu, dt*, dz*. rl, ru are the
- * inequality residuals (saved in wrk). corrector: add the affine step's dt dz. */
+/* One side's complementarity right-hand sides: t z - sigma mu (+ the affine step's product in
+ * the corrector), and for a soft side the same for s w */
+IC_STATIC void ic_side_targets(const ic_qp_stage* s, int c, int side, double sigma_mu,
+                               int corrector, double* rc, double* rc2) {
+  *rc = s->t[side][c] * s->z[side][c] - sigma_mu;
+  *rc2 = s->s[side][c] * s->w[side][c] - sigma_mu;
+  if (corrector) {
+    *rc += s->dt[side][c] * s->dz[side][c];
+    *rc2 += s->ds[side][c] * s->dw[side][c];
+  }
+}
+
+/* One side's contribution a to the gradient (with the sign of its g) and its divisor d:
+ * dz = -(a + z dg)/d, dg = sign dy. Hard: a = rc + z r, d = t. Soft (the slack s and its
+ * multiplier w eliminated): a = rc + z r - z (rc2 + s rs)/w, d = t + z s / w. */
+IC_STATIC void ic_side_reduce(const ic_qp_stage* s, int c, int side, double rc, double rc2,
+                              double* a, double* d) {
+  double t = s->t[side][c], z = s->z[side][c], r = s->res[side][c];
+  *a = rc + z * r;
+  *d = t;
+  if (s->kind[c] & IC_IS_SOFT) {
+    double sl = s->s[side][c], w = s->w[side][c], rs = s->soft[c] - z - w;
+    *a -= z * (rc2 + sl * rs) / w;
+    *d += z * sl / w;
+  }
+}
+
+/* One Newton solve with the complementarity targets: the recursion takes r_d + J'(the sides'
+ * terms) as gradient; the step lands in du, dx, dlam, dnu and every side's dt, dz, ds, dw. */
 IC_STATIC int ic_qp_newton(ic_qp* qp, double sigma_mu, int corrector) {
-  int k, c, status, row;
+  int k, c, status, row, side;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     ic_lq_stage* l = &qp->lq.stages[k];
-    double* rl = s->wrk;
-    double* ru = s->wrk + s->nc;
-    double* rd_u = s->wrk + 2 * s->nc;
+    double* rd_u = s->wrk;
     double* rd_x = rd_u + s->nu;
-    if (!corrector) {  /* keep r_d and the residuals: the corrector reuses them */
+    if (!corrector) {  /* keep r_d: the corrector reuses it */
       ic_copy(s->nu, l->r, rd_u);
       ic_copy(s->nx, l->q, rd_x);
     } else {
@@ -353,29 +407,22 @@ IC_STATIC int ic_qp_newton(ic_qp* qp, double sigma_mu, int corrector) {
     }
     for (c = 0; c < s->nc; ++c) {
       int kind = s->kind[c];
-      double w = 0.0;
+      double g = 0.0;
       if (!kind || kind & IC_IS_EQUAL) continue;
-      if (!corrector) {
-        rl[c] = kind & IC_HAS_LOWER ? s->dtl[c] : 0.0;
-        ru[c] = kind & IC_HAS_UPPER ? s->dtu[c] : 0.0;
+      for (side = 0; side < 2; ++side) {
+        double rc, rc2, a, d;
+        if (!(kind & (1 << side))) continue;
+        ic_side_targets(s, c, side, sigma_mu, corrector, &rc, &rc2);
+        ic_side_reduce(s, c, side, rc, rc2, &a, &d);
+        g += ic_side_sign[side] * a / d;
       }
-      if (kind & IC_HAS_LOWER) {
-        double rc = s->tl[c] * s->zl[c] - sigma_mu + (corrector ? s->dtl[c] * s->dzl[c] : 0.0);
-        w += (rc + s->zl[c] * rl[c]) / s->tl[c];
-      }
-      if (kind & IC_HAS_UPPER) {
-        double rc = s->tu[c] * s->zu[c] - sigma_mu + (corrector ? s->dtu[c] * s->dzu[c] : 0.0);
-        w -= (rc + s->zu[c] * ru[c]) / s->tu[c];
-      }
-      ic_entry_add(s, c, w, l->r, l->q);
+      ic_entry_add(s, c, g, l->r, l->q);
     }
   }
   if ((status = ic_lq_solve(&qp->lq)) != IC_OK) return status;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     ic_lq_stage* l = &qp->lq.stages[k];
-    double* rl = s->wrk;
-    double* ru = s->wrk + s->nc;
     ic_copy(s->nu, l->u, s->du);
     ic_copy(s->nx, l->x, s->dx);
     ic_copy(s->nx, l->lam, s->dlam);
@@ -389,36 +436,46 @@ IC_STATIC int ic_qp_newton(ic_qp* qp, double sigma_mu, int corrector) {
         continue;
       }
       dy = ic_entry_value(s, c, s->du, s->dx);
-      if (kind & IC_HAS_LOWER) {
-        double rc = s->tl[c] * s->zl[c] - sigma_mu + (corrector ? s->dtl[c] * s->dzl[c] : 0.0);
-        s->dtl[c] = dy + rl[c];
-        s->dzl[c] = -(rc + s->zl[c] * s->dtl[c]) / s->tl[c];
-      }
-      if (kind & IC_HAS_UPPER) {
-        double rc = s->tu[c] * s->zu[c] - sigma_mu + (corrector ? s->dtu[c] * s->dzu[c] : 0.0);
-        s->dtu[c] = -dy + ru[c];
-        s->dzu[c] = -(rc + s->zu[c] * s->dtu[c]) / s->tu[c];
+      for (side = 0; side < 2; ++side) {
+        double rc, rc2, a, d, dg, dz;
+        if (!(kind & (1 << side))) continue;
+        ic_side_targets(s, c, side, sigma_mu, corrector, &rc, &rc2);
+        ic_side_reduce(s, c, side, rc, rc2, &a, &d);
+        dg = ic_side_sign[side] * dy;
+        dz = -(a + s->z[side][c] * dg) / d;
+        s->dz[side][c] = dz;
+        if (kind & IC_IS_SOFT) {
+          double sl = s->s[side][c], w = s->w[side][c];
+          double rs = s->soft[c] - s->z[side][c] - w;
+          s->ds[side][c] = (-rc2 - sl * rs + sl * dz) / w;
+          s->dw[side][c] = rs - dz;
+        } else {
+          s->ds[side][c] = s->dw[side][c] = 0.0;
+        }
+        s->dt[side][c] = dg + s->ds[side][c] + s->res[side][c];
       }
     }
   }
   return IC_OK;
 }
 
-/* the largest step in (0, 1] that keeps t and z >= (1 - fraction) of their values */
+/* the largest step in (0, 1] that keeps every t, z, s, w >= (1 - fraction) of its value */
 IC_STATIC double ic_qp_step_length(const ic_qp* qp, double fraction) {
-  int k, c;
+  int k, c, side;
   double alpha = 1.0;
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
     for (c = 0; c < s->nc; ++c) {
-      int kind = s->kind[c];
-      if (kind & IC_HAS_LOWER) {
-        if (s->dtl[c] < 0) alpha = fmin(alpha, -fraction * s->tl[c] / s->dtl[c]);
-        if (s->dzl[c] < 0) alpha = fmin(alpha, -fraction * s->zl[c] / s->dzl[c]);
-      }
-      if (kind & IC_HAS_UPPER) {
-        if (s->dtu[c] < 0) alpha = fmin(alpha, -fraction * s->tu[c] / s->dtu[c]);
-        if (s->dzu[c] < 0) alpha = fmin(alpha, -fraction * s->zu[c] / s->dzu[c]);
+      for (side = 0; side < 2; ++side) {
+        if (!(s->kind[c] & (1 << side))) continue;
+        if (s->dt[side][c] < 0) alpha = fmin(alpha, -fraction * s->t[side][c] / s->dt[side][c]);
+        if (s->dz[side][c] < 0) alpha = fmin(alpha, -fraction * s->z[side][c] / s->dz[side][c]);
+        if (s->kind[c] & IC_IS_SOFT) {
+          if (s->ds[side][c] < 0)
+            alpha = fmin(alpha, -fraction * s->s[side][c] / s->ds[side][c]);
+          if (s->dw[side][c] < 0)
+            alpha = fmin(alpha, -fraction * s->w[side][c] / s->dw[side][c]);
+        }
       }
     }
   }
@@ -427,22 +484,27 @@ IC_STATIC double ic_qp_step_length(const ic_qp* qp, double fraction) {
 
 /* complementarity after a step of length alpha (for Mehrotra's centering) */
 IC_STATIC double ic_qp_mu_after(const ic_qp* qp, double alpha, int count) {
-  int k, c;
+  int k, c, side;
   double sum = 0.0;
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
     for (c = 0; c < s->nc; ++c) {
-      if (s->kind[c] & IC_HAS_LOWER)
-        sum += (s->tl[c] + alpha * s->dtl[c]) * (s->zl[c] + alpha * s->dzl[c]);
-      if (s->kind[c] & IC_HAS_UPPER)
-        sum += (s->tu[c] + alpha * s->dtu[c]) * (s->zu[c] + alpha * s->dzu[c]);
+      for (side = 0; side < 2; ++side) {
+        if (!(s->kind[c] & (1 << side))) continue;
+        sum += (s->t[side][c] + alpha * s->dt[side][c]) *
+               (s->z[side][c] + alpha * s->dz[side][c]);
+        if (s->kind[c] & IC_IS_SOFT) {
+          sum += (s->s[side][c] + alpha * s->ds[side][c]) *
+                 (s->w[side][c] + alpha * s->dw[side][c]);
+        }
+      }
     }
   }
   return count ? sum / count : 0.0;
 }
 
 IC_STATIC void ic_qp_take_step(ic_qp* qp, double alpha) {
-  int k, c, i;
+  int k, c, i, side;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     for (i = 0; i < s->nu; ++i) s->u[i] += alpha * s->du[i];
@@ -453,37 +515,44 @@ IC_STATIC void ic_qp_take_step(ic_qp* qp, double alpha) {
     for (c = 0; c < s->nc; ++c) {
       int kind = s->kind[c];
       if (kind & IC_IS_EQUAL) s->nu_eq[c] += alpha * s->dnu[c];
-      if (kind & IC_HAS_LOWER) {
-        s->tl[c] += alpha * s->dtl[c];
-        s->zl[c] += alpha * s->dzl[c];
-      }
-      if (kind & IC_HAS_UPPER) {
-        s->tu[c] += alpha * s->dtu[c];
-        s->zu[c] += alpha * s->dzu[c];
+      for (side = 0; side < 2; ++side) {
+        if (!(kind & (1 << side))) continue;
+        s->t[side][c] += alpha * s->dt[side][c];
+        s->z[side][c] += alpha * s->dz[side][c];
+        if (kind & IC_IS_SOFT) {
+          s->s[side][c] += alpha * s->ds[side][c];
+          s->w[side][c] += alpha * s->dw[side][c];
+        }
       }
     }
   }
 }
 
-/* start: the primal point as given (u, x), multipliers zero, slacks at least 1 */
+/* start: the primal point as given (u, x), multipliers zero on the equalities; a side's
+ * slack at least 1 (a soft side's l1 slack covers its violation), its multiplier 1 (a soft
+ * side's split between z and w, within its weight); a side without a bound has none */
 IC_STATIC void ic_qp_start(ic_qp* qp) {
-  int k, c;
+  int k, c, side;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     ic_fill(s->nx, 0.0, s->lam);
     for (c = 0; c < s->nc; ++c) {
       double y = ic_entry_value(s, c, s->u, s->x);
       s->nu_eq[c] = 0.0;
-      s->tl[c] = s->tu[c] = 1.0;
-      s->zl[c] = s->zu[c] = 0.0;  /* a side without a bound has no multiplier at all */
-      s->dtl[c] = s->dtu[c] = s->dzl[c] = s->dzu[c] = 0.0;
-      if (s->kind[c] & IC_HAS_LOWER) {
-        s->tl[c] = fmax(y - s->lb[c], 1.0);
-        s->zl[c] = 1.0;
-      }
-      if (s->kind[c] & IC_HAS_UPPER) {
-        s->tu[c] = fmax(s->ub[c] - y, 1.0);
-        s->zu[c] = 1.0;
+      for (side = 0; side < 2; ++side) {
+        double g = ic_side_sign[side] * (y - ic_side_bound(s, c, side));
+        s->t[side][c] = 1.0;
+        s->z[side][c] = s->s[side][c] = s->w[side][c] = 0.0;
+        s->dt[side][c] = s->dz[side][c] = s->ds[side][c] = s->dw[side][c] = 0.0;
+        if (!(s->kind[c] & (1 << side))) continue;
+        if (s->kind[c] & IC_IS_SOFT) {
+          s->s[side][c] = fmax(-g, 0.0) + 1.0;
+          s->t[side][c] = g + s->s[side][c];
+          s->z[side][c] = s->w[side][c] = 0.5 * s->soft[c];
+        } else {
+          s->t[side][c] = fmax(g, 1.0);
+          s->z[side][c] = 1.0;
+        }
       }
     }
   }
@@ -496,7 +565,7 @@ IC_STATIC int ic_qp_diverged(const ic_qp* qp, double scale) {
   double largest = 0.0;
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
-    for (c = 0; c < s->nc; ++c) largest = fmax(largest, fmax(s->zl[c], s->zu[c]));
+    for (c = 0; c < s->nc; ++c) largest = fmax(largest, fmax(s->z[0][c], s->z[1][c]));
   }
   return largest > 1e6 * scale;
 }
@@ -509,6 +578,7 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
     for (k = 0; k <= qp->N; ++k) {
       scale = fmax(scale, ic_norm_inf(qp->stages[k].nu, qp->stages[k].r));
       scale = fmax(scale, ic_norm_inf(qp->stages[k].nx, qp->stages[k].q));
+      scale = fmax(scale, ic_norm_inf(qp->stages[k].nc, qp->stages[k].soft));
     }
   }
   ic_qp_start(qp);
@@ -568,9 +638,9 @@ IC_STATIC void ic_qp_from_interior_point(ic_qp* qp) {
         s->mu[c] = s->nu_eq[c];
         continue;
       }
-      s->mu[c] = s->zu[c] * !!(kind & IC_HAS_UPPER) - s->zl[c] * !!(kind & IC_HAS_LOWER);
-      if (kind & IC_HAS_LOWER && s->zl[c] > s->tl[c]) s->active[c] = IC_AT_LOWER;
-      if (kind & IC_HAS_UPPER && s->zu[c] > s->tu[c]) s->active[c] = IC_AT_UPPER;
+      s->mu[c] = s->z[1][c] - s->z[0][c];
+      if (kind & IC_HAS_LOWER && s->z[0][c] > s->t[0][c]) s->active[c] = IC_AT_LOWER;
+      if (kind & IC_HAS_UPPER && s->z[1][c] > s->t[1][c]) s->active[c] = IC_AT_UPPER;
     }
   }
 }
@@ -581,7 +651,7 @@ IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
   int status, k;
   qp->iterations = qp->active_set_iterations = qp->used_ipm = 0;
   if ((status = ic_qp_classify(qp)) != IC_QP_SOLVED) return status;
-  if (warm) {
+  if (warm && !qp->any_soft) {
     status = ic_qp_active_set(qp, qp->max_active_set);
     if (status == IC_QP_SOLVED) return status;
   }
@@ -594,6 +664,7 @@ IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
   status = ic_qp_interior_point(qp);
   if (status != IC_QP_SOLVED && status != IC_QP_MAX_ITER) return status;
   ic_qp_from_interior_point(qp);
+  if (qp->any_soft) return status;  /* the active set knows no slacks: no polish */
   {
     /* polish: the identified active set, solved exactly and verified; else the interior
      * point's solution, saved in the step arrays meanwhile */
@@ -621,7 +692,7 @@ IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
 
 IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const int* ng,
                           ic_qp_stage* stages, ic_lq_stage* lq_stages, ic_arena* a) {
-  int k, ne_max = 1;
+  int k, side, ne_max = 1;
   for (k = 0; k <= N; ++k) {
     int nc = nu[k] + nx[k] + ng[k];
     if (nc > ne_max) ne_max = nc;
@@ -631,6 +702,7 @@ IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
   qp->max_iter = 50;
   qp->max_active_set = 6;
   qp->tol = 1e-10;
+  qp->any_soft = 0;
   if (ic_lq_setup(&qp->lq, N, nx, nu, ne_max, lq_stages, a) != 0) return -1;
   for (k = 0; k <= N; ++k) {
     ic_qp_stage* s = &stages[k];
@@ -657,14 +729,18 @@ IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
     s->lam = ic_take(a, n);
     s->mu = ic_take(a, nc);
     s->y = ic_take(a, nc);
-    s->tl = ic_take(a, nc);
-    s->tu = ic_take(a, nc);
-    s->zl = ic_take(a, nc);
-    s->zu = ic_take(a, nc);
-    s->dtl = ic_take(a, nc);
-    s->dtu = ic_take(a, nc);
-    s->dzl = ic_take(a, nc);
-    s->dzu = ic_take(a, nc);
+    for (side = 0; side < 2; ++side) {
+      s->t[side] = ic_take(a, nc);
+      s->z[side] = ic_take(a, nc);
+      s->s[side] = ic_take(a, nc);
+      s->w[side] = ic_take(a, nc);
+      s->dt[side] = ic_take(a, nc);
+      s->dz[side] = ic_take(a, nc);
+      s->ds[side] = ic_take(a, nc);
+      s->dw[side] = ic_take(a, nc);
+      s->res[side] = ic_take(a, nc);
+    }
+    s->soft = ic_take(a, nc);
     s->wrk = ic_take(a, 2 * nc + u + n);
     s->du = ic_take(a, u);
     s->dx = ic_take(a, n);
@@ -673,7 +749,10 @@ IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
     s->nu_eq = ic_take(a, nc);
     s->kind = ic_take_int(a, nc);
     s->active = ic_take_int(a, nc);
-    for (n = 0; n < nc; ++n) s->active[n] = 0;
+    for (n = 0; n < nc; ++n) {
+      s->active[n] = 0;
+      s->soft[n] = 0.0;
+    }
   }
   return a->failed ? -1 : 0;
 }

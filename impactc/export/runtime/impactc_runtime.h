@@ -67,6 +67,7 @@ enum {
 #define IC_HAS_LOWER 1
 #define IC_HAS_UPPER 2
 #define IC_IS_EQUAL 4
+#define IC_IS_SOFT 8
 /* an active set entry: inactive, at its lower bound, at its upper bound */
 #define IC_AT_LOWER 1
 #define IC_AT_UPPER 2
@@ -79,7 +80,12 @@ typedef struct {
   /* the solution: primal, the costate of x_k, the multiplier of every entry */
   double *u, *x, *lam, *mu;
   /* the interior point's per-entry state */
-  double *y, *tl, *tu, *zl, *zu, *dtl, *dtu, *dzl, *dzu, *wrk;
+  double *y;
+  /* each entry's two sides (0: y - lb >= 0, 1: ub - y >= 0): slack t and multiplier z, and for
+   * a soft entry its l1 slack s and the multiplier w of s >= 0; their steps; the residual */
+  double *t[2], *z[2], *s[2], *w[2], *dt[2], *dz[2], *ds[2], *dw[2], *res[2];
+  double *soft;                         /* the l1 weight of a soft entry (0: hard) */
+  double *wrk;
   double *du, *dx, *dlam, *dnu, *nu_eq;
   int *kind, *active;
 } ic_qp_stage;
@@ -93,7 +99,10 @@ typedef struct {
   double tol;
   /* statistics of the last solve */
   int iterations, active_set_iterations, used_ipm;
+  int any_soft;            /* some entry is soft (the elastic mode): no active set then */
 } ic_qp;
+
+#define IC_FILTER_SIZE 32
 
 enum {
   IC_SQP_SOLVED = 0, IC_SQP_MAX_ITER = 1, IC_SQP_NOT_FINITE = 2, IC_SQP_ERROR = 3,
@@ -110,6 +119,8 @@ typedef struct {
   double *lbx, *ubx, *lbu, *ubu, *lg, *ug;
   /* the last good solution: where a solve after a failure starts */
   double *x_good, *u_good, *lam_good, *mu_good;
+  /* the step and the QP's multipliers, kept while a second-order correction is tried */
+  double *dx0, *du0, *lam0, *mu0;
 } ic_sqp_stage;
 
 typedef struct {
@@ -135,9 +146,14 @@ typedef struct {
   ic_qp qp;
   ic_sqp_options options;
   ic_sqp_stats stats;
-  double merit_weight, reg_last, last_alpha;
+  double multiplier_max, reg_last, last_alpha;  /* the largest multiplier of this solve */
   int have_good, warm_qp, last_qp_status;
   int (*print)(const char* format, ...);  /* where print_level sends its lines (or NULL) */
+  int elastic;             /* the last step's QP was solved in the elastic mode */
+  /* the filter of the line search: (infeasibility, objective) pairs no iterate may be worse
+   * than in both, and the largest infeasibility allowed */
+  double filter_theta[IC_FILTER_SIZE], filter_phi[IC_FILTER_SIZE], theta_max;
+  int filter_size;
 } ic_sqp;
 
 /* ---- the memory of ic_sqp_setup, per stage and once (exactly what the setup functions
@@ -154,12 +170,12 @@ typedef struct {
 #define IC_QP_STAGE_DOUBLES(nx, nu, ng, nn) \
   (IC_M1((nu) * (nu)) + IC_M1((nu) * (nx)) + IC_M1((nx) * (nx)) + IC_M1(nu) * 3 + \
    IC_M1(nx) * 5 + IC_M1((nn) * (nx)) + IC_M1((nn) * (nu)) + IC_M1(nn) + \
-   IC_M1((ng) * (nu)) + IC_M1((ng) * (nx)) + IC_M1((nu) + (nx) + (ng)) * 14 + \
+   IC_M1((ng) * (nu)) + IC_M1((ng) * (nx)) + IC_M1((nu) + (nx) + (ng)) * 25 + \
    IC_M1(2 * ((nu) + (nx) + (ng)) + (nu) + (nx)))
 #define IC_QP_STAGE_INTS(nx, nu, ng, nn) (IC_M1((nu) + (nx) + (ng)) * 2)
 #define IC_SQP_STAGE_DOUBLES(nx, nu, ng, nn, nps) \
-  (IC_M1(nx) * 5 + IC_M1(nu) * 5 + IC_M1(nps) + IC_M1(nn) * 4 + IC_M1(ng) * 4 + \
-   IC_M1((nx) + (nu) + (ng)) * 2)
+  (IC_M1(nx) * 7 + IC_M1(nu) * 6 + IC_M1(nps) + IC_M1(nn) * 4 + IC_M1(ng) * 4 + \
+   IC_M1((nx) + (nu) + (ng)) * 3)
 #define IC_STAGE_DOUBLES(nx, nu, ng, nn, nps, L) \
   (IC_LQ_STAGE_DOUBLES(nx, nu, nn, L) + IC_QP_STAGE_DOUBLES(nx, nu, ng, nn) + \
    IC_SQP_STAGE_DOUBLES(nx, nu, ng, nn, nps))

@@ -11,8 +11,12 @@
  *       Lagrangian sigma l + lam'F + mu_g'g (or a Gauss-Newton one, as the glue chooses)
  * Each returns 0 on success.
  *
- * Globalization: an l1 merit function, f + nu (|gaps|_1 + row violations), with a backtracking
- * line search (Nocedal and Wright, ch. 18); the iterate stays within its bounds. Convergence is
+ * Globalization: a filter line search (Waechter and Biegler 2006, as Ipopt and FATROP): a
+ * step is taken when it decreases the infeasibility theta (|gaps|_1 + row violations) or the
+ * objective enough and no earlier iterate was better in both, with Armijo's condition on the
+ * objective where the step is a descent direction and the point nearly feasible; a rejected
+ * full step gets one second-order correction; the iterate stays within its bounds; a QP with
+ * no solution is solved again l1-elastically. Convergence is
  * decided on the KKT residuals, scaled as Ipopt scales them: stationarity, primal feasibility,
  * complementarity, each against its tolerance. Hessians that the QP finds indefinite are
  * regularized by a multiple of the identity, increased until the recursion is convex (the
@@ -219,8 +223,21 @@ IC_STATIC double ic_sqp_curvature(const ic_sqp* sqp, double* norm2) {
  * or its step has no positive curvature (the inertia-free test of Chiang and Zavala: with it
  * the step is a descent direction of the merit function even where an interior point's
  * barrier hides the Hessian's negative curvature). */
+/* The elastic mode: every entry but u's bounds and x_0's equalities soft, with weight
+ * (or hard again with weight 0). */
+IC_STATIC void ic_sqp_elastic(ic_sqp* sqp, double weight) {
+  int k, c;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_qp_stage* q = &sqp->qp.stages[k];
+    for (c = 0; c < q->nc; ++c) {
+      int pinned = k == 0 && c < q->nu + q->nx && q->lb[c] == q->ub[c];
+      q->soft[c] = c < q->nu || pinned ? 0.0 : weight;
+    }
+  }
+}
+
 IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
-  int status, k, i, attempt;
+  int status, k, i, attempt, elastic = 0;
   double t0 = ic_now(), reg = 0.0;
   for (attempt = 0; attempt < 16; ++attempt) {
     double norm2, curvature;
@@ -228,26 +245,19 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
     status = ic_qp_solve(&sqp->qp, sqp->warm_qp);
     sqp->stats.qp_iterations += sqp->qp.iterations + sqp->qp.active_set_iterations;
     if (sqp->options.print_level > 1 && sqp->print) {
-      double dual, primal;
-      int kk;
-      for (kk = 0; kk <= sqp->N; ++kk) {  /* the QP's KKT residuals of its own solution */
-        ic_qp_stage* q = &sqp->qp.stages[kk];
-        int c;
-        for (c = 0; c < q->nc; ++c) {
-          q->nu_eq[c] = q->mu[c];
-          q->zu[c] = q->mu[c] > 0 ? q->mu[c] : 0.0;
-          q->zl[c] = q->mu[c] < 0 ? -q->mu[c] : 0.0;
-          q->tl[c] = q->tu[c] = 0.0;
-        }
-      }
-      primal = ic_qp_residuals(&sqp->qp, &dual);
-      sqp->print("     QP %d (reg %.1e): ipm %d, active set %d, used ipm %d; its KKT residuals "
-                 "primal %.2e dual %.2e\n", status, reg, sqp->qp.iterations,
-                 sqp->qp.active_set_iterations, sqp->qp.used_ipm, primal, dual);
+      sqp->print("     QP %d (reg %.1e%s): interior point %d, active set %d; stationarity %.2e\n",
+                 status, reg, sqp->qp.any_soft ? ", elastic" : "", sqp->qp.iterations,
+                 sqp->qp.active_set_iterations, ic_qp_stationarity(&sqp->qp));
     }
     if (status == IC_QP_SOLVED || status == IC_QP_MAX_ITER) {
       curvature = ic_sqp_curvature(sqp, &norm2);
       if (curvature >= 1e-10 * norm2 || sqp->options.rti) break;
+    } else if (status == IC_QP_INFEASIBLE && !elastic) {
+      /* the linearized constraints have no common point: l1-elastic, with a weight above
+       * the multipliers seen so far */
+      elastic = 1;
+      ic_sqp_elastic(sqp, fmax(1e3, 10.0 * sqp->multiplier_max));
+      continue;
     } else if (status != IC_QP_NOT_CONVEX) {
       break;
     }
@@ -262,6 +272,8 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
       reg = next;
     }
   }
+  if (elastic) ic_sqp_elastic(sqp, 0.0);
+  sqp->elastic = elastic;
   sqp->reg_last = reg;
   sqp->stats.regularization = reg;
   sqp->stats.time_qp += ic_now() - t0;
@@ -270,8 +282,9 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
   return status;
 }
 
-/* l1 merit: cost + weight * (|gaps|_1 + the rows' violations), at the iterate or the trial */
-IC_STATIC double ic_sqp_merit(const ic_sqp* sqp, int trial, double* cost) {
+/* the infeasibility theta = |gaps|_1 + the rows' violations, and the objective *cost, at the
+ * iterate or at the trial */
+IC_STATIC double ic_sqp_infeasibility(const ic_sqp* sqp, int trial, double* cost) {
   int k, i;
   double f = 0.0, theta = 0.0;
   for (k = 0; k <= sqp->N; ++k) {
@@ -287,7 +300,7 @@ IC_STATIC double ic_sqp_merit(const ic_sqp* sqp, int trial, double* cost) {
     for (i = 0; i < q->ng; ++i) theta += ic_violation(g[i], s->lg[i], s->ug[i]);
   }
   *cost = f;
-  return f + sqp->merit_weight * theta;
+  return theta;
 }
 
 IC_STATIC int ic_sqp_evaluate_trial(ic_sqp* sqp, double alpha) {
@@ -323,38 +336,155 @@ IC_STATIC void ic_sqp_accept(ic_sqp* sqp, double alpha) {
   }
 }
 
-/* Backtracking on the l1 merit function; the weight covers the QP's multipliers. */
-IC_STATIC int ic_sqp_line_search(ic_sqp* sqp) {
+/* The step d and the QP's multipliers into the stages' keep (forward), or back (restore) */
+IC_STATIC void ic_sqp_keep_step(ic_sqp* sqp, int restore) {
   int k;
-  double t0 = ic_now(), largest = 0.0, slope = 0.0, cost, phi, alpha = 1.0, theta;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    ic_qp_stage* q = &sqp->qp.stages[k];
+    if (restore) {
+      ic_copy(q->nx, s->dx0, q->x);
+      ic_copy(q->nu, s->du0, q->u);
+      ic_copy(q->nx, s->lam0, q->lam);
+      ic_copy(q->nc, s->mu0, q->mu);
+    } else {
+      ic_copy(q->nx, q->x, s->dx0);
+      ic_copy(q->nu, q->u, s->du0);
+      ic_copy(q->nx, q->lam, s->lam0);
+      ic_copy(q->nc, q->mu, s->mu0);
+    }
+  }
+}
+
+/* A second-order correction (Nocedal and Wright, 18.3): the same QP with the constraints'
+ * values at the trial point, c(w + d) - J d, against the Maratos effect (a full step that the
+ * merit rejects because of the constraints' curvature, near the solution). The step is in
+ * dx0, du0; the trial's values in F_try, g_try. */
+IC_STATIC int ic_sqp_correction_qp(ic_sqp* sqp) {
+  int k, i, status;
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    ic_qp_stage* q = &sqp->qp.stages[k];
+    double* Jd = q->wrk;
+    if (k < sqp->N) {
+      const ic_sqp_stage* n = &sqp->stages[k + 1];
+      /* c(w + d) - J d, with c = F - x_next and J d = A dx + B du - dx_next */
+      ic_gemv_n(q->nxn, q->nx, 1.0, q->A, q->nxn, s->dx0, 0.0, Jd);
+      ic_gemv_n(q->nxn, q->nu, 1.0, q->B, q->nxn, s->du0, 1.0, Jd);
+      for (i = 0; i < q->nxn; ++i)
+        q->b[i] = s->F_try[i] - n->x_try[i] - (Jd[i] - n->dx0[i]);
+    }
+    ic_gemv_n(q->ng, q->nx, 1.0, q->C, q->ng, s->dx0, 0.0, Jd);
+    ic_gemv_n(q->ng, q->nu, 1.0, q->D, q->ng, s->du0, 1.0, Jd);
+    for (i = 0; i < q->ng; ++i) {
+      double g = s->g_try[i] - Jd[i];
+      q->lb[q->nu + q->nx + i] = s->lg[i] - g;
+      q->ub[q->nu + q->nx + i] = s->lg[i] == s->ug[i] ? s->lg[i] - g : s->ug[i] - g;
+    }
+  }
+  status = ic_qp_solve(&sqp->qp, 1);
+  sqp->stats.qp_iterations += sqp->qp.iterations + sqp->qp.active_set_iterations;
+  return status;
+}
+
+/* the filter's margins and the switching condition's exponents (Ipopt's defaults) */
+#define IC_GAMMA_THETA 1e-5
+#define IC_GAMMA_PHI 1e-5
+#define IC_ETA 1e-4
+#define IC_S_THETA 1.1
+#define IC_S_PHI 2.3
+#define IC_DELTA 1.0
+
+IC_STATIC int ic_sqp_filter_accepts(const ic_sqp* sqp, double theta, double phi) {
+  int i;
+  for (i = 0; i < sqp->filter_size; ++i) {
+    if (theta >= sqp->filter_theta[i] && phi >= sqp->filter_phi[i]) return 0;
+  }
+  return 1;
+}
+
+IC_STATIC void ic_sqp_filter_add(ic_sqp* sqp, double theta, double phi) {
+  int i, j = 0;
+  /* drop the entries the new one dominates, then add it (the oldest goes when full) */
+  for (i = 0; i < sqp->filter_size; ++i) {
+    if (!(sqp->filter_theta[i] >= theta && sqp->filter_phi[i] >= phi)) {
+      sqp->filter_theta[j] = sqp->filter_theta[i];
+      sqp->filter_phi[j] = sqp->filter_phi[i];
+      ++j;
+    }
+  }
+  if (j == IC_FILTER_SIZE) {
+    for (i = 1; i < j; ++i) {
+      sqp->filter_theta[i - 1] = sqp->filter_theta[i];
+      sqp->filter_phi[i - 1] = sqp->filter_phi[i];
+    }
+    --j;
+  }
+  sqp->filter_theta[j] = theta;
+  sqp->filter_phi[j] = phi;
+  sqp->filter_size = j + 1;
+}
+
+/* The filter line search: backtracking from the full step (one second-order correction of a
+ * rejected full step first), until a trial is acceptable to the filter and decreases theta or
+ * the objective enough (or, in an objective-type step, satisfies Armijo's condition). */
+IC_STATIC int ic_sqp_line_search(ic_sqp* sqp) {
+  int k, corrected = 0, f_type;
+  double t0 = ic_now(), slope = 0.0, phi, theta, alpha = 1.0;
   for (k = 0; k <= sqp->N; ++k) {
     const ic_qp_stage* q = &sqp->qp.stages[k];
-    if (k < sqp->N) largest = fmax(largest, ic_norm_inf(q->nxn, sqp->qp.stages[k + 1].lam));
-    largest = fmax(largest, ic_norm_inf(q->ng, q->mu + q->nu + q->nx));
     slope += ic_dot(q->nu, q->r, q->u) + ic_dot(q->nx, q->q, q->x);
+    if (k < sqp->N) sqp->multiplier_max = fmax(sqp->multiplier_max,
+                                               ic_norm_inf(q->nxn, sqp->qp.stages[k + 1].lam));
+    sqp->multiplier_max = fmax(sqp->multiplier_max, ic_norm_inf(q->nc, q->mu));
   }
-  if (sqp->merit_weight < 1.1 * largest) sqp->merit_weight = 1.5 * largest + 1e-8;
-  phi = ic_sqp_merit(sqp, 0, &cost);
-  theta = (phi - cost) / (sqp->merit_weight > 0 ? sqp->merit_weight : 1.0);
-  slope -= sqp->merit_weight * theta;  /* the step satisfies the linearized constraints */
+  theta = ic_sqp_infeasibility(sqp, 0, &phi);
   for (;;) {
-    double cost_try, phi_try;
+    double phi_try, theta_try;
+    int accept = 0;
     if (ic_sqp_evaluate_trial(sqp, alpha) != IC_SQP_SOLVED) return IC_SQP_ERROR;
-    phi_try = ic_sqp_merit(sqp, 1, &cost_try);
-    if (sqp->options.print_level > 1 && sqp->print) {
-      sqp->print("     alpha %.3e: merit %.10e (at the iterate %.10e, slope %.3e, weight %.3e, "
-                 "cost %.6e -> %.6e)\n", alpha, phi_try, phi, slope, sqp->merit_weight, cost,
-                 cost_try);
+    theta_try = ic_sqp_infeasibility(sqp, 1, &phi_try);
+    /* an objective-type step: a descent direction, and theta small against its decrease */
+    f_type = slope < 0 && alpha * pow(-slope, IC_S_PHI) > IC_DELTA * pow(theta, IC_S_THETA);
+    if (theta_try == theta_try && phi_try == phi_try && theta_try <= sqp->theta_max &&
+        ic_sqp_filter_accepts(sqp, theta_try, phi_try)) {
+      if (f_type) accept = phi_try <= phi + IC_ETA * alpha * slope;
+      else accept = theta_try <= (1 - IC_GAMMA_THETA) * theta ||
+                    phi_try <= phi - IC_GAMMA_PHI * theta;
+      if (!accept && theta == 0.0 && theta_try == 0.0)  /* flat: nothing left to decrease */
+        accept = fabs(phi_try - phi) <= 1e-14 * (1.0 + fabs(phi));
     }
-    if (phi_try == phi_try &&
-        (phi_try <= phi + 1e-4 * alpha * fmin(slope, 0.0) ||
-         fabs(phi_try - phi) <= 1e-14 * (1.0 + fabs(phi)))) break;
+    if (sqp->options.print_level > 1 && sqp->print) {
+      sqp->print("     alpha %.3e%s: theta %.6e objective %.10e (at the iterate %.6e %.10e, "
+                 "slope %.3e, %s) %s\n", alpha, corrected == 1 ? " corrected" : "", theta_try,
+                 phi_try, theta, phi, slope, f_type ? "f-type" : "h-type",
+                 accept ? "accepted" : "rejected");
+    }
+    if (accept) break;
+    if (corrected == 1) {  /* the correction did not help: back to the step, halved */
+      ic_sqp_keep_step(sqp, 1);
+      ic_sqp_qp_vectors(sqp);
+      corrected = 2;
+      alpha = 0.5;
+      continue;
+    }
+    if (alpha == 1.0 && !corrected && !sqp->elastic && theta_try >= theta) {
+      ic_sqp_keep_step(sqp, 0);
+      if (ic_sqp_correction_qp(sqp) == IC_QP_SOLVED) {
+        corrected = 1;
+        continue;
+      }
+      ic_sqp_keep_step(sqp, 1);
+      ic_sqp_qp_vectors(sqp);
+      corrected = 2;
+    }
     alpha *= 0.5;
     if (alpha < 1e-10) {
       sqp->stats.time_globalization += ic_now() - t0;
       return IC_SQP_LINE_SEARCH;
     }
   }
+  if (!f_type) ic_sqp_filter_add(sqp, (1 - IC_GAMMA_THETA) * theta, phi - IC_GAMMA_PHI * theta);
   ic_sqp_accept(sqp, alpha);
   sqp->last_alpha = alpha;
   sqp->stats.time_globalization += ic_now() - t0;
@@ -430,7 +560,9 @@ IC_STATIC void ic_sqp_clear_stats(ic_sqp* sqp) {
   st->time_derivatives = st->time_qp = st->time_globalization = 0.0;
   st->primal = st->dual = st->complementarity = HUGE_VAL;
   st->regularization = 0.0;
-  sqp->merit_weight = 0.0;
+  sqp->multiplier_max = 0.0;
+  sqp->filter_size = 0;
+  sqp->theta_max = HUGE_VAL;
 }
 
 /* Parameters, bounds, a finite start within its bounds, its linearization and residuals */
@@ -446,7 +578,11 @@ IC_STATIC int ic_sqp_start(ic_sqp* sqp, const double* p) {
     }
   }
   ic_sqp_project(sqp);
-  return ic_sqp_relinearize(sqp);
+  if ((status = ic_sqp_relinearize(sqp)) == IC_SQP_SOLVED) {
+    double cost, theta = ic_sqp_infeasibility(sqp, 0, &cost);
+    sqp->theta_max = 1e4 * fmax(1.0, theta);
+  }
+  return status;
 }
 
 IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp) {
@@ -578,6 +714,10 @@ IC_STATIC int ic_sqp_setup(ic_sqp* sqp, int N, const int* nx, const int* nu, con
     s->u_good = ic_take(a, u);
     s->lam_good = ic_take(a, nn);
     s->mu_good = ic_take(a, nc);
+    s->dx0 = ic_take(a, n);
+    s->du0 = ic_take(a, u);
+    s->lam0 = ic_take(a, n);
+    s->mu0 = ic_take(a, nc);
   }
   return a->failed ? -1 : 0;
 }
