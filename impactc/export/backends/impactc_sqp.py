@@ -2,8 +2,8 @@
 form. CasADi generates, once per stage class, the class's functions and their derivatives:
 
     eval_<f>   (x, u, ps) -> (F, l, g)                                   the line search
-    lin_<f>    (x, u, ps, lam, mu, sigma) -> (F, dF/dx, dF/du, l, dl/dx, dl/du, g, dg/dx,
-               dg/du, and the Hessian of sigma l + lam'F + mu'g: xx, ux, uu)
+    jac_<f>    (x, u, ps) -> (F, dF/dx, dF/du, l, dl/dx, dl/du, g, dg/dx, dg/du)
+    hess_<f>   (x, u, ps, lam, mu, sigma) -> the Hessian of sigma l + lam'F + mu'g (xx, ux, uu)
     bounds_<f> (ps) -> (lbx, ubx, lbu, ubu, lg, ug)
 
 so that the generated code does not grow with N. Classes whose functions are the same (the
@@ -53,7 +53,8 @@ def _symbols(c: StageClass) -> tuple[Any, ...]:
 
 
 def class_functions(c: StageClass) -> dict[str, ca.Function]:
-    """The class's eval, lin and bounds functions (named generically: renamed when placed)."""
+    """The class's eval, jac, hess and bounds functions (named generically: renamed when
+    placed). jac and hess are apart so that a convergence test needs no Hessian."""
     sym, x, u, ps, lam, mu, sigma = _symbols(c)
     F = c.dynamics(x, u, ps) if c.dynamics is not None else sym(0, 1)
     cost, g = c.cost(x, u, ps), c.constraints(x, u, ps)
@@ -61,23 +62,24 @@ def class_functions(c: StageClass) -> dict[str, ca.Function]:
     H = ca.hessian(sigma * cost + ca.dot(lam, F) + ca.dot(mu, g), v)[0] if v.shape[0] else \
         sym(0, 0)
     nx = c.nx
-    lin = [F, ca.jacobian(F, x), ca.jacobian(F, u), cost, ca.gradient(cost, x),
-           ca.gradient(cost, u), g, ca.jacobian(g, x), ca.jacobian(g, u), H[:nx, :nx],
-           H[nx:, :nx], H[nx:, nx:]]
+    jac = [F, ca.jacobian(F, x), ca.jacobian(F, u), cost, ca.gradient(cost, x),
+           ca.gradient(cost, u), g, ca.jacobian(g, x), ca.jacobian(g, u)]
+    hess = [H[:nx, :nx], H[nx:, :nx], H[nx:, nx:]]
     return {
         "eval": ca.Function("eval", [x, u, ps], [F, cost, g], ["x", "u", "ps"],
                             ["F", "l", "g"]),
-        "lin": ca.Function("lin", [x, u, ps, lam, mu, sigma], [ca.densify(e) for e in lin],
-                           ["x", "u", "ps", "lam", "mu", "sigma"],
-                           ["F", "A", "B", "l", "lx", "lu", "g", "Gx", "Gu", "Hxx", "Hux",
-                            "Huu"]),
+        "jac": ca.Function("jacobians", [x, u, ps], [ca.densify(e) for e in jac], ["x", "u", "ps"],
+                           ["F", "A", "B", "l", "lx", "lu", "g", "Gx", "Gu"]),
+        "hess": ca.Function("hessian", [x, u, ps, lam, mu, sigma], [ca.densify(e) for e in hess],
+                            ["x", "u", "ps", "lam", "mu", "sigma"], ["Hxx", "Hux", "Huu"]),
         "bounds": c.bounds,
     }
 
 
 def _shared(ocp: StageOcp) -> tuple[list[dict[str, ca.Function]], list[dict[str, int]]]:
     """The distinct functions of every kind, and for each class which one it uses."""
-    distinct: dict[str, list[tuple[str, ca.Function]]] = {"eval": [], "lin": [], "bounds": []}
+    distinct: dict[str, list[tuple[str, ca.Function]]] = {
+        "eval": [], "jac": [], "hess": [], "bounds": []}
     uses = []
     for c in ocp.classes:
         picks = {}
@@ -131,8 +133,8 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     for c, picks in zip(ocp.classes, uses, strict=True):
         classes.append({
             "nx": c.nx, "nu": c.nu, "ng": c.ng, "nxn": c.nx_next,
-            "nps": int(c.bounds.size1_in(0)), "eval": picks["eval"], "lin": picks["lin"],
-            "bounds": picks["bounds"], "T": _offset(c, "T"), "u": _offset(c, "u"),
+            "nps": int(c.bounds.size1_in(0)), "eval": picks["eval"], "jac": picks["jac"],
+            "hess": picks["hess"], "bounds": picks["bounds"], "T": _offset(c, "T"), "u": _offset(c, "u"),
             "z": _offset(c, "z"), "z_next": _offset(c, "z_next"), "xc": _offset(c, "xc"),
             "n_xc": _count(c, "xc"), "xe": _offset(c, "xe"), "n_xe": _count(c, "xe"),
             "zc": _offset(c, "zc"), "n_zc": _count(c, "zc"), "points": len(c.points)})
@@ -156,14 +158,15 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     u_nominal = np.concatenate([u for _, u in ocp.guess] + [np.zeros(0)])
     x_offset = np.concatenate([[0], np.cumsum([x.size for x, _ in ocp.guess])]).astype(int)
     u_offset = np.concatenate([[0], np.cumsum([u.size for _, u in ocp.guess])]).astype(int)
-    lins = max(picks["lin"] for picks in uses) + 1
+    jacs = max(picks["jac"] for picks in uses) + 1
+    hesses = max(picks["hess"] for picks in uses) + 1
     evals = max(picks["eval"] for picks in uses) + 1
     bounds = max(picks["bounds"] for picks in uses) + 1
     return {
         "solver_doc": "impactc_sqp: impactc's structure-exploiting SQP (a Riccati-based QP "
                       "per iteration), hand-written C99, libm only",
         "classes": classes, "class_of": _c_ints(ocp.class_of), "n_classes": len(classes),
-        "n_lin": lins, "n_eval": evals, "n_bounds": bounds,
+        "n_jac": jacs, "n_hess": hesses, "n_eval": evals, "n_bounds": bounds,
         "stage_nx": _c_ints([d[0] for d in stage_dims]),
         "stage_nu": _c_ints([d[1] for d in stage_dims]),
         "stage_ng": _c_ints([d[2] for d in stage_dims]),

@@ -91,6 +91,48 @@ IC_STATIC int ic_propagate(ic_lq_stage* s, const double* gx, double* work) {
   return nrest;
 }
 
+/* Is every row of the stage a bound of one control (a unit row in u, none in x), with no
+ * row propagated from the next stage? The controls' bounds of MPC, the common case: those
+ * controls are fixed and the others solved by a plain Cholesky. perm gets the fixed controls
+ * (row i fixes control perm[i]), perm_h the free ones. */
+IC_STATIC int ic_box_rows(ic_lq_stage* s, const ic_lq_stage* next, int ld_rows) {
+  int i, j, nfree = 0;
+  if (next && next->mh > 0) return 0;
+  for (j = 0; j < s->nu; ++j) s->perm_h[j] = 1;  /* free until a row fixes it */
+  for (i = 0; i < s->ne; ++i) {
+    int hit = -1;
+    for (j = 0; j < s->nx; ++j) if (s->Ex[i + j * ld_rows] != 0.0) return 0;
+    for (j = 0; j < s->nu; ++j) {
+      double v = s->Eu[i + j * ld_rows];
+      if (v == 0.0) continue;
+      if (v != 1.0 || hit >= 0) return 0;
+      hit = j;
+    }
+    if (hit < 0 || !s->perm_h[hit]) return 0;
+    s->perm_h[hit] = 0;
+    s->perm[i] = hit;
+  }
+  for (j = 0; j < s->nu; ++j) if (s->perm_h[j]) s->perm_h[nfree++] = j;
+  s->rank = s->ne;  /* the fixed ones */
+  return 1;
+}
+
+/* The fast path's factor: K = -Quu_FF^-1 Qux_F on the free controls F, 0 on the fixed */
+IC_STATIC int ic_factor_box(ic_lq_stage* s) {
+  int nu = s->nu, nx = s->nx, nf = nu - s->rank, a, b, j;
+  for (b = 0; b < nf; ++b)
+    for (a = 0; a < nf; ++a) s->Lyy[a + b * nf] = s->Quu[s->perm_h[a] + s->perm_h[b] * nu];
+  if (nf > 0 && ic_potrf(nf, s->Lyy, nf)) return IC_NOT_CONVEX;
+  ic_fill(nu * nx, 0.0, s->K);
+  for (j = 0; j < nx; ++j) {
+    double* col = s->X12;  /* scratch: nf entries */
+    for (a = 0; a < nf; ++a) col[a] = -s->Qux[s->perm_h[a] + j * nu];
+    ic_potrs(nf, s->Lyy, nf, col);
+    for (a = 0; a < nf; ++a) s->K[s->perm_h[a] + j * nu] = col[a];
+  }
+  return IC_OK;
+}
+
 /* factor stage s given the next stage (NULL for the last) */
 IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   ic_lq_stage* s = &lq->stages[k];
@@ -113,7 +155,12 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   }
   s->m = s->ne + (next ? next->mh : 0);
   s->rank = 0;
-  if (s->m > 0) {
+  s->box = s->ne > 0 && nu > 0 && ic_box_rows(s, next, lq->ld_rows);
+  if (s->box) {
+    int status = ic_factor_box(s);
+    s->mh = 0;
+    if (status != IC_OK) return status;
+  } else if (s->m > 0) {
     ic_stack_rows(s, next, lq->ld_rows, gx);
     if (nu > 0) {
       s->rank = ic_geqp3(nu, s->m, s->Fu, nu, s->perm, s->tau, lq->work, IC_RANK_TOL);
@@ -131,7 +178,9 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
     s->mh = 0;
   }
   free_u = nu - s->rank;
-  if (s->m == 0) {
+  if (s->box) {
+    /* K is set */
+  } else if (s->m == 0) {
     /* no rows: the plain Riccati step, K = -Quu^-1 Qux */
     ic_copy(nu * nu, s->Quu, s->Lyy);
     if (nu > 0 && ic_potrf(nu, s->Lyy, nu)) return IC_NOT_CONVEX;
@@ -233,7 +282,16 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
     ic_gemv_t(s->nxn, nx, 1.0, s->A, s->nxn, c, 1.0, qx);
   }
   ic_fill(nu, 0.0, s->k);
-  if (m > 0) {
+  if (s->box) {
+    /* the fixed controls from their rows (u_j + e_i = 0), the free by the Cholesky factor */
+    int nf = nu - r, a;
+    for (i = 0; i < s->ne; ++i) s->k[s->perm[i]] = -s->e[i];
+    ic_copy(nu, s->qu, t);
+    ic_gemv_n(nu, nu, 1.0, s->Quu, nu, s->k, 1.0, t);
+    for (a = 0; a < nf; ++a) s->hfull[a] = -t[s->perm_h[a]];
+    ic_potrs(nf, s->Lyy, nf, s->hfull);
+    for (a = 0; a < nf; ++a) s->k[s->perm_h[a]] = s->hfull[a];
+  } else if (m > 0) {
     /* g = [e; H b + h] */
     ic_copy(s->ne, s->e, s->g);
     if (next && next->mh > 0) {
@@ -266,7 +324,9 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
       }
     }
   }
-  if (m == 0) {
+  if (s->box) {
+    /* k is set */
+  } else if (m == 0) {
     ic_copy(nu, s->qu, s->k);
     ic_potrs(nu, s->Lyy, nu, s->k);
     for (i = 0; i < nu; ++i) s->k[i] = -s->k[i];
@@ -346,6 +406,10 @@ IC_STATIC void ic_stage_multipliers(ic_lq* lq, int k) {
   ic_copy(nu, s->qu, grad);
   ic_gemv_n(nu, nu, 1.0, s->Quu, nu, s->u, 1.0, grad);
   ic_gemv_n(nu, s->nx, 1.0, s->Qux, nu, s->x, 1.0, grad);
+  if (s->box) {  /* grad_u + E' mu = 0: each row's multiplier is its control's gradient */
+    for (i = 0; i < s->ne; ++i) s->mu[i] = -grad[s->perm[i]];
+    return;
+  }
   ic_gemv_t(nu, r, -1.0, s->Qh, nu, grad, 0.0, a);
   ic_trsv_un(r, s->Fu, nu, a);
   ic_fill(m, 0.0, mut);

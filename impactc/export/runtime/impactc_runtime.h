@@ -29,6 +29,7 @@ typedef struct {
   double *Eu, *Ex, *e;                /* ne x nu, ne x nx (leading dimension ld_rows), ne */
   /* the factorization */
   int m, rank, mh, rank_h;            /* stacked rows, their rank in u, rows propagated */
+  int box;                            /* every row fixes one control: the fast path */
   double *Quu, *Qux, *K, *P, *Lyy;    /* nu x nu, nu x nx, nu x nx, nx x nx, (nu-rank)^2 */
   double *Fu, *tau, *Qh, *X12;        /* QR of Gu' (nu x m), its reflectors, Q (nu x nu) */
   double *H, *C3;                     /* the constraint-to-go (mh x nx), dependent rows */

@@ -5,10 +5,12 @@
  *   ic_ocp_parameters(ctx, k, p, ps)                    stage k's parameters from p
  *   ic_ocp_bounds(ctx, k, ps, lbx, ubx, lbu, ubu, lg, ug)
  *   ic_ocp_eval(ctx, k, x, u, ps, F, &l, g)             dynamics, cost, constraints
- *   ic_ocp_linearize(ctx, k, x, u, ps, lam, mu_g, sigma, qp_stage, F, &l, g, hessian)
- *       the same with their derivatives, written into the QP stage: A, B, r (grad_u l),
- *       q (grad_x l), D (dg/du), C (dg/dx) and, if hessian, R, S, Q: the Hessian of the
- *       Lagrangian sigma l + lam'F + mu_g'g (or a Gauss-Newton one, as the glue chooses)
+ *   ic_ocp_linearize(ctx, k, x, u, ps, qp_stage, F, &l, g)
+ *       the same with their first derivatives, written into the QP stage: A, B, r (grad_u l),
+ *       q (grad_x l), D (dg/du), C (dg/dx)
+ *   ic_ocp_hessian(ctx, k, x, u, ps, lam, mu_g, sigma, qp_stage)
+ *       R, S, Q: the Hessian of the Lagrangian sigma l + lam'F + mu_g'g (or a Gauss-Newton
+ *       one, as the glue chooses); needed only when a QP follows, not for a convergence test
  * Each returns 0 on success.
  *
  * Globalization: a filter line search (Waechter and Biegler 2006, as Ipopt and FATROP): a
@@ -28,9 +30,11 @@ IC_STATIC int ic_ocp_bounds(void* ctx, int k, const double* ps, double* lbx, dou
 IC_STATIC int ic_ocp_eval(void* ctx, int k, const double* x, const double* u, const double* ps,
                           double* F, double* l, double* g);
 IC_STATIC int ic_ocp_linearize(void* ctx, int k, const double* x, const double* u,
-                               const double* ps, const double* lam, const double* mu_g,
-                               double sigma, ic_qp_stage* qs, double* F, double* l, double* g,
-                               int hessian);
+                               const double* ps, ic_qp_stage* qs, double* F, double* l,
+                               double* g);
+IC_STATIC int ic_ocp_hessian(void* ctx, int k, const double* x, const double* u,
+                             const double* ps, const double* lam, const double* mu_g,
+                             double sigma, ic_qp_stage* qs);
 IC_STATIC double ic_now(void);
 IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp);
 
@@ -64,16 +68,29 @@ IC_STATIC int ic_sqp_load(ic_sqp* sqp, const double* p) {
   return IC_SQP_SOLVED;
 }
 
-/* Linearize every stage at the iterate, with the current multipliers */
-IC_STATIC int ic_sqp_linearize(ic_sqp* sqp, int hessian) {
+/* Linearize every stage at the iterate: values and first derivatives */
+IC_STATIC int ic_sqp_linearize(ic_sqp* sqp) {
   int k;
   double t0 = ic_now();
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
-    const double* mu_g = s->mu + q->nu + q->nx;
-    if (ic_ocp_linearize(sqp->ctx, k, s->x, s->u, s->ps, s->lam, mu_g, 1.0, q, s->F, &s->l,
-                         s->g, hessian)) return IC_SQP_ERROR;
+    if (ic_ocp_linearize(sqp->ctx, k, s->x, s->u, s->ps, q, s->F, &s->l, s->g))
+      return IC_SQP_ERROR;
+  }
+  sqp->stats.time_derivatives += ic_now() - t0;
+  return IC_SQP_SOLVED;
+}
+
+/* The Hessian of every stage at the iterate, with the current multipliers */
+IC_STATIC int ic_sqp_hessian(ic_sqp* sqp) {
+  int k;
+  double t0 = ic_now();
+  for (k = 0; k <= sqp->N; ++k) {
+    ic_sqp_stage* s = &sqp->stages[k];
+    ic_qp_stage* q = &sqp->qp.stages[k];
+    if (ic_ocp_hessian(sqp->ctx, k, s->x, s->u, s->ps, s->lam, s->mu + q->nu + q->nx, 1.0, q))
+      return IC_SQP_ERROR;
   }
   sqp->stats.time_derivatives += ic_now() - t0;
   return IC_SQP_SOLVED;
@@ -588,7 +605,7 @@ IC_STATIC int ic_sqp_start(ic_sqp* sqp, const double* p) {
 IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp) {
   int k, status;
   ic_sqp_stats* st = &sqp->stats;
-  if ((status = ic_sqp_linearize(sqp, sqp->options.hessian)) != IC_SQP_SOLVED) return status;
+  if ((status = ic_sqp_linearize(sqp)) != IC_SQP_SOLVED) return status;
   st->objective = 0.0;
   for (k = 0; k <= sqp->N; ++k) st->objective += sqp->stages[k].l;
   if (!(st->objective - st->objective == 0.0)) return IC_SQP_NOT_FINITE;
@@ -599,6 +616,7 @@ IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp) {
 /* One step: the QP, then the line search (or, in real-time iterations, the full step) */
 IC_STATIC int ic_sqp_step(ic_sqp* sqp, int full_step) {
   int status;
+  if ((status = ic_sqp_hessian(sqp)) != IC_SQP_SOLVED) return status;
   ic_sqp_qp_vectors(sqp);
   status = ic_sqp_step_qp(sqp);
   if (status == IC_QP_INFEASIBLE) return IC_SQP_INFEASIBLE;

@@ -24,11 +24,15 @@ IC_STATIC int ic_ocp_eval(void* ctx, int k, const double* x, const double* u, co
   return 1;
 }
 IC_STATIC int ic_ocp_linearize(void* ctx, int k, const double* x, const double* u,
-                               const double* ps, const double* lam, const double* mu_g,
-                               double sigma, ic_qp_stage* qs, double* F, double* l, double* g,
-                               int hessian) {
+                               const double* ps, ic_qp_stage* qs, double* F, double* l,
+                               double* g) {
+  (void)ctx; (void)k; (void)x; (void)u; (void)ps; (void)qs; (void)F; (void)l; (void)g;
+  return 1;
+}
+IC_STATIC int ic_ocp_hessian(void* ctx, int k, const double* x, const double* u,
+                             const double* ps, const double* lam, const double* mu_g,
+                             double sigma, ic_qp_stage* qs) {
   (void)ctx; (void)k; (void)x; (void)u; (void)ps; (void)lam; (void)mu_g; (void)sigma; (void)qs;
-  (void)F; (void)l; (void)g; (void)hessian;
   return 1;
 }
 
