@@ -79,8 +79,10 @@ def test_schema_closes_every_object_with_named_properties() -> None:
         if isinstance(node, dict):
             if "properties" in node:
                 yield node
-            for sub in node.values():
-                yield from objects(sub)
+            # a conditional (if/then) refines an object closed where it is declared
+            for key, sub in node.items():
+                if key not in ("if", "then"):
+                    yield from objects(sub)
         elif isinstance(node, list):
             for sub in node:
                 yield from objects(sub)

@@ -3,7 +3,9 @@ form. CasADi generates, once per stage class, the class's functions and their de
 
     eval_<f>   (x, u, ps) -> (F, l, g)                                   the line search
     jac_<f>    (x, u, ps) -> (F, dF/dx, dF/du, l, dl/dx, dl/du, g, dg/dx, dg/du)
-    hess_<f>   (x, u, ps, lam, mu, sigma) -> the Hessian of sigma l + lam'F + mu'g (xx, ux, uu)
+    hess_<f>   (x, u, ps, lam, mu, sigma) -> the Hessian of sigma l + lam'F + mu'g (xx, ux, uu),
+               or with `hessian: gauss_newton` of sigma l alone (the Gauss-Newton Hessian
+               of an objective that is a sum of squares of x and u, as in tracking MPC)
     bounds_<f> (ps) -> (lbx, ubx, lbu, ubu, lg, ug)
 
 so that the generated code does not grow with N. Classes whose functions are the same (the
@@ -38,6 +40,10 @@ def options_of(nlp: Nlp) -> dict[str, Any]:
     return {**OPTIONS, **given}
 
 
+def exact_hessian(nlp: Nlp) -> bool:
+    return options_of(nlp)["hessian"] == "exact"
+
+
 def fits(nlp: Nlp) -> list[str]:
     reasons = []
     if nlp.method.type == "single_shooting":
@@ -52,15 +58,17 @@ def _symbols(c: StageClass) -> tuple[Any, ...]:
             sym.sym("lam", c.nx_next), sym.sym("mu", c.ng), sym.sym("sigma"))
 
 
-def class_functions(c: StageClass) -> dict[str, ca.Function]:
+def class_functions(c: StageClass, exact_hessian: bool = True) -> dict[str, ca.Function]:
     """The class's eval, jac, hess and bounds functions (named generically: renamed when
     placed). jac and hess are apart so that a convergence test needs no Hessian."""
     sym, x, u, ps, lam, mu, sigma = _symbols(c)
     F = c.dynamics(x, u, ps) if c.dynamics is not None else sym(0, 1)
     cost, g = c.cost(x, u, ps), c.constraints(x, u, ps)
     v = ca.vertcat(x, u)
-    H = ca.hessian(sigma * cost + ca.dot(lam, F) + ca.dot(mu, g), v)[0] if v.shape[0] else \
-        sym(0, 0)
+    # Gauss-Newton drops the constraints' curvature: for an objective that is a sum of squares
+    # of x and u the objective's own Hessian is then J'J, positive semidefinite
+    lagrangian = sigma * cost + (ca.dot(lam, F) + ca.dot(mu, g) if exact_hessian else 0)
+    H = ca.hessian(lagrangian, v)[0] if v.shape[0] else sym(0, 0)
     nx = c.nx
     jac = [F, ca.jacobian(F, x), ca.jacobian(F, u), cost, ca.gradient(cost, x),
            ca.gradient(cost, u), g, ca.jacobian(g, x), ca.jacobian(g, u)]
@@ -76,14 +84,15 @@ def class_functions(c: StageClass) -> dict[str, ca.Function]:
     }
 
 
-def _shared(ocp: StageOcp) -> tuple[list[dict[str, ca.Function]], list[dict[str, int]]]:
+def _shared(ocp: StageOcp, exact_hessian: bool) -> tuple[list[dict[str, ca.Function]],
+                                                           list[dict[str, int]]]:
     """The distinct functions of every kind, and for each class which one it uses."""
     distinct: dict[str, list[tuple[str, ca.Function]]] = {
         "eval": [], "jac": [], "hess": [], "bounds": []}
     uses = []
     for c in ocp.classes:
         picks = {}
-        for kind, f in class_functions(c).items():
+        for kind, f in class_functions(c, exact_hessian).items():
             key = renamed(f, "f").serialize()
             known = [i for i, (k, _) in enumerate(distinct[kind]) if k == key]
             if not known:
@@ -95,7 +104,7 @@ def _shared(ocp: StageOcp) -> tuple[list[dict[str, ca.Function]], list[dict[str,
 
 def functions(nlp: Nlp) -> dict[str, ca.Function]:
     prefix, ocp = nlp.problem.name, nlp.stages
-    (distinct,), _ = _shared(ocp)
+    (distinct,), _ = _shared(ocp, exact_hessian(nlp))
     out = {f"{kind}_{i}": renamed(f, f"{prefix}_cg_{kind}_{i}")
            for kind, fs in distinct.items() for i, f in enumerate(fs)}
     out["simulate"] = renamed(nlp.simulator, f"{prefix}_cg_simulate")
@@ -127,7 +136,7 @@ def _c_ints(values: Any) -> str:
 
 def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     ocp, N = nlp.stages, nlp.N
-    _, uses = _shared(ocp)
+    _, uses = _shared(ocp, exact_hessian(nlp))
     options = options_of(nlp)
     classes = []
     for c, picks in zip(ocp.classes, uses, strict=True):

@@ -51,6 +51,21 @@ IC_STATIC void ic_gemm(int ta, int tb, int m, int n, int k, double alpha, const 
   }
 }
 
+/* C = alpha * A'B + beta * C, A k x m, B k x n, C m x n: dot products of contiguous columns */
+IC_STATIC void ic_gemm_tn(int m, int n, int k, double alpha, const double* A, int lda,
+                          const double* B, int ldb, double beta, double* C, int ldc) {
+  int i, j, l;
+  for (j = 0; j < n; ++j) {
+    const double* b = B + j * ldb;
+    for (i = 0; i < m; ++i) {
+      const double* a = A + i * lda;
+      double s = 0.0;
+      for (l = 0; l < k; ++l) s += a[l] * b[l];
+      C[i + j * ldc] = (beta == 0.0 ? 0.0 : beta * C[i + j * ldc]) + alpha * s;
+    }
+  }
+}
+
 IC_STATIC void ic_copy(int n, const double* x, double* y) {
   int i;
   for (i = 0; i < n; ++i) y[i] = x[i];

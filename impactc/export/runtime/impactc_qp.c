@@ -129,12 +129,23 @@ IC_STATIC void ic_qp_load_matrices(ic_qp* qp, int use_active, int use_barrier) {
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     ic_lq_stage* l = &qp->lq.stages[k];
-    ic_copy(s->nu * s->nu, s->R, l->R);
-    ic_copy(s->nu * s->nx, s->S, l->S);
-    ic_copy(s->nx * s->nx, s->Q, l->Q);
-    if (k < qp->N) {
-      ic_copy(s->nxn * s->nx, s->A, l->A);
-      ic_copy(s->nxn * s->nu, s->B, l->B);
+    if (use_barrier) {
+      l->R = s->lq_R;
+      l->S = s->lq_S;
+      l->Q = s->lq_Q;
+      l->r = s->lq_r;
+      l->q = s->lq_q;
+      l->b = s->lq_b;
+      ic_copy(s->nu * s->nu, s->R, l->R);
+      ic_copy(s->nu * s->nx, s->S, l->S);
+      ic_copy(s->nx * s->nx, s->Q, l->Q);
+    } else {  /* the recursion reads, never writes, these */
+      l->R = s->R;
+      l->S = s->S;
+      l->Q = s->Q;
+      l->r = s->r;
+      l->q = s->q;
+      l->b = s->b;
     }
     l->ne = 0;
     for (c = 0; c < s->nc; ++c) {
@@ -166,9 +177,6 @@ IC_STATIC int ic_qp_solve_active(ic_qp* qp) {
     ic_qp_stage* s = &qp->stages[k];
     ic_lq_stage* l = &qp->lq.stages[k];
     int row = 0;
-    ic_copy(s->nu, s->r, l->r);
-    ic_copy(s->nx, s->q, l->q);
-    if (k < qp->N) ic_copy(s->nxn, s->b, l->b);
     for (c = 0; c < s->nc; ++c) {
       if (s->kind[c] & IC_IS_EQUAL) l->e[row++] = -s->lb[c];
       else if (s->active[c]) l->e[row++] = -(s->active[c] == IC_AT_LOWER ? s->lb[c] : s->ub[c]);
@@ -234,7 +242,7 @@ IC_STATIC double ic_qp_stationarity(ic_qp* qp) {
     double* gx = s->wrk + s->nu;
     ic_copy(s->nu, s->r, gu);
     ic_copy(s->nx, s->q, gx);
-    scale = fmax(scale, fmax(ic_norm_inf(s->nu, s->r), ic_norm_inf(s->nx, s->q)));
+    scale = ic_max(scale, ic_max(ic_norm_inf(s->nu, s->r), ic_norm_inf(s->nx, s->q)));
     ic_gemv_n(s->nu, s->nu, 1.0, s->R, s->nu, s->u, 1.0, gu);
     ic_gemv_n(s->nu, s->nx, 1.0, s->S, s->nu, s->x, 1.0, gu);
     ic_gemv_t(s->nu, s->nx, 1.0, s->S, s->nu, s->u, 1.0, gx);
@@ -246,7 +254,7 @@ IC_STATIC double ic_qp_stationarity(ic_qp* qp) {
       ic_gemv_t(s->nxn, s->nx, 1.0, s->A, s->nxn, n->lam, 1.0, gx);
     }
     for (c = 0; c < s->nc; ++c) if (s->mu[c] != 0.0) ic_entry_add(s, c, s->mu[c], gu, gx);
-    worst = fmax(worst, ic_norm_inf(s->nu + s->nx, s->wrk));
+    worst = ic_max(worst, ic_norm_inf(s->nu + s->nx, s->wrk));
   }
   return worst / scale;
 }
@@ -468,13 +476,13 @@ IC_STATIC double ic_qp_step_length(const ic_qp* qp, double fraction) {
     for (c = 0; c < s->nc; ++c) {
       for (side = 0; side < 2; ++side) {
         if (!(s->kind[c] & (1 << side))) continue;
-        if (s->dt[side][c] < 0) alpha = fmin(alpha, -fraction * s->t[side][c] / s->dt[side][c]);
-        if (s->dz[side][c] < 0) alpha = fmin(alpha, -fraction * s->z[side][c] / s->dz[side][c]);
+        if (s->dt[side][c] < 0) alpha = ic_min(alpha, -fraction * s->t[side][c] / s->dt[side][c]);
+        if (s->dz[side][c] < 0) alpha = ic_min(alpha, -fraction * s->z[side][c] / s->dz[side][c]);
         if (s->kind[c] & IC_IS_SOFT) {
           if (s->ds[side][c] < 0)
-            alpha = fmin(alpha, -fraction * s->s[side][c] / s->ds[side][c]);
+            alpha = ic_min(alpha, -fraction * s->s[side][c] / s->ds[side][c]);
           if (s->dw[side][c] < 0)
-            alpha = fmin(alpha, -fraction * s->w[side][c] / s->dw[side][c]);
+            alpha = ic_min(alpha, -fraction * s->w[side][c] / s->dw[side][c]);
         }
       }
     }
@@ -546,11 +554,11 @@ IC_STATIC void ic_qp_start(ic_qp* qp) {
         s->dt[side][c] = s->dz[side][c] = s->ds[side][c] = s->dw[side][c] = 0.0;
         if (!(s->kind[c] & (1 << side))) continue;
         if (s->kind[c] & IC_IS_SOFT) {
-          s->s[side][c] = fmax(-g, 0.0) + 1.0;
+          s->s[side][c] = ic_max(-g, 0.0) + 1.0;
           s->t[side][c] = g + s->s[side][c];
           s->z[side][c] = s->w[side][c] = 0.5 * s->soft[c];
         } else {
-          s->t[side][c] = fmax(g, 1.0);
+          s->t[side][c] = ic_max(g, 1.0);
           s->z[side][c] = 1.0;
         }
       }
@@ -565,7 +573,7 @@ IC_STATIC int ic_qp_diverged(const ic_qp* qp, double scale) {
   double largest = 0.0;
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
-    for (c = 0; c < s->nc; ++c) largest = fmax(largest, fmax(s->z[0][c], s->z[1][c]));
+    for (c = 0; c < s->nc; ++c) largest = ic_max(largest, ic_max(s->z[0][c], s->z[1][c]));
   }
   return largest > 1e6 * scale;
 }
@@ -576,9 +584,9 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
   {
     int k;
     for (k = 0; k <= qp->N; ++k) {
-      scale = fmax(scale, ic_norm_inf(qp->stages[k].nu, qp->stages[k].r));
-      scale = fmax(scale, ic_norm_inf(qp->stages[k].nx, qp->stages[k].q));
-      scale = fmax(scale, ic_norm_inf(qp->stages[k].nc, qp->stages[k].soft));
+      scale = ic_max(scale, ic_norm_inf(qp->stages[k].nu, qp->stages[k].r));
+      scale = ic_max(scale, ic_norm_inf(qp->stages[k].nx, qp->stages[k].q));
+      scale = ic_max(scale, ic_norm_inf(qp->stages[k].nc, qp->stages[k].soft));
     }
   }
   ic_qp_start(qp);
@@ -717,8 +725,8 @@ IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
     s->Q = ic_take(a, n * n);
     s->r = ic_take(a, u);
     s->q = ic_take(a, n);
-    s->A = ic_take(a, nn * n);
-    s->B = ic_take(a, nn * u);
+    s->A = ic_take(a, nn * (n + u));
+    s->B = s->A + nn * n;
     s->b = ic_take(a, nn);
     s->lb = ic_take(a, nc);
     s->ub = ic_take(a, nc);
@@ -749,6 +757,15 @@ IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
     s->nu_eq = ic_take(a, nc);
     s->kind = ic_take_int(a, nc);
     s->active = ic_take_int(a, nc);
+    /* the recursion reads the dynamics where the QP keeps them (neither writes them) */
+    lq_stages[k].A = s->A;
+    lq_stages[k].B = s->B;
+    s->lq_R = lq_stages[k].R;
+    s->lq_S = lq_stages[k].S;
+    s->lq_Q = lq_stages[k].Q;
+    s->lq_r = lq_stages[k].r;
+    s->lq_q = lq_stages[k].q;
+    s->lq_b = lq_stages[k].b;
     for (n = 0; n < nc; ++n) {
       s->active[n] = 0;
       s->soft[n] = 0.0;

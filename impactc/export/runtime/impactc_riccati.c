@@ -139,19 +139,22 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   const ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
   int nu = s->nu, nx = s->nx, i, j, free_u;
   double* gx = lq->work_mat;
-  double* PA = lq->work;  /* nxn x nx, then nxn x nu */
-  /* Quu = R + B'PB, Qux = S + B'PA, P_k starts as Q + A'PA */
+  /* Quu = R + B'PB, Qux = S + B'PA, P_k starts as Q + A'PA: [A B]'P[A B] in two products */
   ic_copy(nu * nu, s->R, s->Quu);
   ic_copy(nu * nx, s->S, s->Qux);
   ic_copy(nx * nx, s->Q, s->P);
   if (next) {
-    int nxn = s->nxn;
-    double* PB = PA + nxn * (nx > 0 ? nx : 1);
-    ic_gemm(0, 0, nxn, nx, nxn, 1.0, next->P, nxn, s->A, nxn, 0.0, PA, nxn);
-    ic_gemm(0, 0, nxn, nu, nxn, 1.0, next->P, nxn, s->B, nxn, 0.0, PB, nxn);
-    ic_gemm(1, 0, nu, nu, nxn, 1.0, s->B, nxn, PB, nxn, 1.0, s->Quu, nu);
-    ic_gemm(1, 0, nu, nx, nxn, 1.0, s->B, nxn, PA, nxn, 1.0, s->Qux, nu);
-    ic_gemm(1, 0, nx, nx, nxn, 1.0, s->A, nxn, PA, nxn, 1.0, s->P, nx);
+    int nxn = s->nxn, nv = nx + nu, a, b;
+    double* PAB = lq->work;              /* nxn x nv */
+    double* M = PAB + nxn * nv;          /* nv x nv, x first */
+    ic_gemm(0, 0, nxn, nv, nxn, 1.0, next->P, nxn, s->A, nxn, 0.0, PAB, nxn);
+    ic_gemm_tn(nv, nv, nxn, 1.0, s->A, nxn, PAB, nxn, 0.0, M, nv);
+    for (b = 0; b < nx; ++b) {
+      for (a = 0; a < nx; ++a) s->P[a + b * nx] += M[a + b * nv];
+      for (a = 0; a < nu; ++a) s->Qux[a + b * nu] += M[nx + a + b * nv];
+    }
+    for (b = 0; b < nu; ++b)
+      for (a = 0; a < nu; ++a) s->Quu[a + b * nu] += M[nx + a + (nx + b) * nv];
   }
   s->m = s->ne + (next ? next->mh : 0);
   s->rank = 0;
@@ -219,8 +222,11 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
       ic_copy(nu * nx, G, s->K);
     }
   }
-  /* P = Qxx + K'Quu K + K'Qux + Qux'K */
-  if (nu > 0 && nx > 0) {
+  /* P = Qxx + K'Quu K + K'Qux + Qux'K; where K = -Quu^-1 Qux on the free controls and 0 on
+   * the fixed (no rows, or only controls' bounds), that is Qxx + Qux'K */
+  if (nu > 0 && nx > 0 && (s->box || s->m == 0)) {
+    ic_gemm_tn(nx, nx, nu, 1.0, s->Qux, nu, s->K, nu, 1.0, s->P, nx);
+  } else if (nu > 0 && nx > 0) {
     double* QK = lq->work;  /* nu x nx */
     ic_gemm(0, 0, nu, nx, nu, 1.0, s->Quu, nu, s->K, nu, 0.0, QK, nu);
     ic_gemm(1, 0, nx, nx, nu, 1.0, s->K, nu, QK, nu, 1.0, s->P, nx);
@@ -271,15 +277,17 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
   const ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
   int nu = s->nu, nx = s->nx, m = s->m, r = s->rank, free_u = nu - r, i, j;
   double* c = lq->work;              /* nxn: P b + p of the next stage */
-  double* qx = c + (next ? s->nxn : 0) + 1;  /* nx */
-  double* t = qx + nx + 1;           /* nu */
-  ic_copy(nu, s->r, s->qu);
-  ic_copy(nx, s->q, qx);
+  double* qx = c + (next ? s->nxn : 0) + 1;  /* nx, then nu: [A B]'c */
+  double* t = qx + nx + nu + 1;      /* nu */
   if (next) {
     ic_copy(s->nxn, next->p, c);
     ic_gemv_n(s->nxn, s->nxn, 1.0, next->P, s->nxn, s->b, 1.0, c);
-    ic_gemv_t(s->nxn, nu, 1.0, s->B, s->nxn, c, 1.0, s->qu);
-    ic_gemv_t(s->nxn, nx, 1.0, s->A, s->nxn, c, 1.0, qx);
+    ic_gemv_t(s->nxn, nx + nu, 1.0, s->A, s->nxn, c, 0.0, qx);
+    for (i = 0; i < nu; ++i) s->qu[i] = s->r[i] + qx[nx + i];
+    for (i = 0; i < nx; ++i) qx[i] += s->q[i];
+  } else {
+    ic_copy(nu, s->r, s->qu);
+    ic_copy(nx, s->q, qx);
   }
   ic_fill(nu, 0.0, s->k);
   if (s->box) {
@@ -443,9 +451,16 @@ IC_STATIC int ic_lq_solve(ic_lq* lq) {
       ic_gemv_n(s->nxn, s->nu, 1.0, s->B, s->nxn, s->u, 1.0, n->x);
     }
   }
-  /* costates from the x-stationarity: lam_k = Q x + S'u + q + A'lam_{k+1} + Ex' mu */
+  /* costates from the x-stationarity: lam_k = Q x + S'u + q + A'lam_{k+1} + Ex' mu; where
+   * no row reaches back past stage k (mh = 0) the cost-to-go is defined for every x_k and
+   * lam_k is its gradient P x + p */
   for (k = lq->N; k >= 0; --k) {
     ic_lq_stage* s = &lq->stages[k];
+    if (s->mh == 0) {
+      ic_copy(s->nx, s->p, s->lam);
+      ic_gemv_n(s->nx, s->nx, 1.0, s->P, s->nx, s->x, 1.0, s->lam);
+      continue;
+    }
     ic_copy(s->nx, s->q, s->lam);
     ic_gemv_n(s->nx, s->nx, 1.0, s->Q, s->nx, s->x, 1.0, s->lam);
     ic_gemv_t(s->nu, s->nx, 1.0, s->S, s->nu, s->u, 1.0, s->lam);
@@ -505,8 +520,8 @@ IC_STATIC int ic_lq_setup(ic_lq* lq, int N, const int* nx, const int* nu, int ne
     s->R = ic_take(a, u * u);
     s->S = ic_take(a, u * n);
     s->Q = ic_take(a, n * n);
-    s->A = ic_take(a, nn * n);
-    s->B = ic_take(a, nn * u);
+    s->A = ic_take(a, nn * (n + u));
+    s->B = s->A + nn * n;
     s->r = ic_take(a, u);
     s->q = ic_take(a, n);
     s->b = ic_take(a, nn);

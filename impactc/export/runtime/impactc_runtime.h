@@ -15,6 +15,11 @@
 #define IC_STATIC static inline
 #endif
 
+/* NaN-sticky maximum and minimum, inlined (libm's fmax is a call, and drops a NaN: a NaN
+ * residual must fail its test against a tolerance) */
+IC_STATIC double ic_max(double a, double b) { return a > b || a != a ? a : b; }
+IC_STATIC double ic_min(double a, double b) { return a < b || a != a ? a : b; }
+
 #define IC_RANK_TOL 1e-11
 #define IC_CONSISTENCY_TOL 1e-8
 
@@ -23,7 +28,8 @@ enum { IC_OK = 0, IC_NOT_CONVEX = 1, IC_INCONSISTENT = 2 };
 typedef struct {
   int nx, nu, nxn;   /* sizes of x_k and u_k, and of x_{k+1} (0 for the last stage) */
   /* the stage's data, set by the caller before factor (matrices) and solve (vectors) */
-  double *R, *S, *Q, *A, *B;          /* nu x nu, nu x nx, nx x nx, nxn x nx, nxn x nu */
+  double *R, *S, *Q, *A, *B;          /* nu x nu, nu x nx, nx x nx, nxn x nx, nxn x nu;
+                                       * B follows A in memory: [A B] is one nxn x (nx + nu) */
   double *r, *q, *b;                  /* nu, nx, nxn */
   int ne;                             /* equality rows of this stage */
   double *Eu, *Ex, *e;                /* ne x nu, ne x nx (leading dimension ld_rows), ne */
@@ -88,6 +94,9 @@ typedef struct {
   double *soft;                         /* the l1 weight of a soft entry (0: hard) */
   double *wrk;
   double *du, *dx, *dlam, *dnu, *nu_eq;
+  /* the recursion's own R, S, Q, r, q, b: the interior point's, with its barrier terms (an
+   * active-set solve points the recursion at the QP's data instead, no copy) */
+  double *lq_R, *lq_S, *lq_Q, *lq_r, *lq_q, *lq_b;
   int *kind, *active;
 } ic_qp_stage;
 
@@ -164,13 +173,13 @@ typedef struct {
  * entries (nu + nx + ng) of any stage */
 #define IC_LQ_STAGE_DOUBLES(nx, nu, nn, L) \
   (IC_M1((nu) * (nu)) * 4 + IC_M1((nu) * (nx)) * 3 + IC_M1((nx) * (nx)) * 3 + \
-   IC_M1((nn) * (nx)) + IC_M1((nn) * (nu)) + IC_M1(nu) * 4 + IC_M1(nx) * 6 + IC_M1(nn) + \
+   IC_M1((nn) * ((nx) + (nu))) + IC_M1(nu) * 4 + IC_M1(nx) * 6 + IC_M1(nn) + \
    IC_M1((L) * (nu)) + IC_M1((L) * (nx)) + IC_M1(L) * 2 + IC_M1((nu) * ((L) + (nn))) * 2 + \
    IC_M1((nu) + 1) + IC_M1((nx) * ((L) + (nn))) + IC_M1((L) + (nn)) * 2)
 #define IC_LQ_STAGE_INTS(nx, nu, nn, L) (IC_M1((L) + (nn)) * 2)
 #define IC_QP_STAGE_DOUBLES(nx, nu, ng, nn) \
   (IC_M1((nu) * (nu)) + IC_M1((nu) * (nx)) + IC_M1((nx) * (nx)) + IC_M1(nu) * 3 + \
-   IC_M1(nx) * 5 + IC_M1((nn) * (nx)) + IC_M1((nn) * (nu)) + IC_M1(nn) + \
+   IC_M1(nx) * 5 + IC_M1((nn) * ((nx) + (nu))) + IC_M1(nn) + \
    IC_M1((ng) * (nu)) + IC_M1((ng) * (nx)) + IC_M1((nu) + (nx) + (ng)) * 25 + \
    IC_M1(2 * ((nu) + (nx) + (ng)) + (nu) + (nx)))
 #define IC_QP_STAGE_INTS(nx, nu, ng, nn) (IC_M1((nu) + (nx) + (ng)) * 2)

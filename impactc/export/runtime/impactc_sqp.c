@@ -145,7 +145,7 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
       ic_gemv_t(q->nxn, q->nu, 1.0, q->B, q->nxn, s->lam, 1.0, gu);
       ic_gemv_t(q->nxn, q->nx, 1.0, q->A, q->nxn, s->lam, 1.0, gx);
       for (i = 0; i < q->nxn; ++i)
-        primal = fmax(primal, fabs(s->F[i] - sqp->stages[k + 1].x[i]));
+        primal = ic_max(primal, fabs(s->F[i] - sqp->stages[k + 1].x[i]));
       for (i = 0; i < q->nxn; ++i, ++n_mult) mult += fabs(s->lam[i]);
     }
     if (k > 0) {
@@ -158,9 +158,9 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
       double mj = s->mu[q->nu + q->nx + j];
       for (i = 0; i < q->nu; ++i) gu[i] += q->D[j + i * q->ng] * mj;
       for (i = 0; i < q->nx; ++i) gx[i] += q->C[j + i * q->ng] * mj;
-      primal = fmax(primal, ic_violation(s->g[j], s->lg[j], s->ug[j]));
+      primal = ic_max(primal, ic_violation(s->g[j], s->lg[j], s->ug[j]));
     }
-    for (i = 0; i < q->nu + q->nx; ++i) dual = fmax(dual, fabs(q->wrk[i]));
+    for (i = 0; i < q->nu + q->nx; ++i) dual = ic_max(dual, fabs(q->wrk[i]));
     /* complementarity: a multiplier times the distance to the bound it pushes against */
     for (i = 0; i < q->nc; ++i, ++n_mult) {
       double m = s->mu[i], v, lo, hi;
@@ -170,12 +170,12 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
                                   hi = s->ubx[i - q->nu];
       else v = s->g[i - q->nu - q->nx], lo = s->lg[i - q->nu - q->nx],
            hi = s->ug[i - q->nu - q->nx];
-      if (i < q->nu + q->nx) primal = fmax(primal, ic_violation(v, lo, hi));
-      if (m > 0) comp = fmax(comp, hi < HUGE_VAL ? m * fmax(hi - v, 0.0) : m);
-      if (m < 0) comp = fmax(comp, lo > -HUGE_VAL ? -m * fmax(v - lo, 0.0) : -m);
+      if (i < q->nu + q->nx) primal = ic_max(primal, ic_violation(v, lo, hi));
+      if (m > 0) comp = ic_max(comp, hi < HUGE_VAL ? m * ic_max(hi - v, 0.0) : m);
+      if (m < 0) comp = ic_max(comp, lo > -HUGE_VAL ? -m * ic_max(v - lo, 0.0) : -m);
     }
   }
-  s_d = fmax(100.0, n_mult ? mult / n_mult : 0.0) / 100.0;
+  s_d = ic_max(100.0, n_mult ? mult / n_mult : 0.0) / 100.0;
   sqp->stats.primal = primal;
   sqp->stats.dual = dual / s_d;
   sqp->stats.complementarity = comp / s_d;
@@ -273,13 +273,13 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
       /* the linearized constraints have no common point: l1-elastic, with a weight above
        * the multipliers seen so far */
       elastic = 1;
-      ic_sqp_elastic(sqp, fmax(1e3, 10.0 * sqp->multiplier_max));
+      ic_sqp_elastic(sqp, ic_max(1e3, 10.0 * sqp->multiplier_max));
       continue;
     } else if (status != IC_QP_NOT_CONVEX) {
       break;
     }
     {
-      double next = reg == 0.0 ? (sqp->reg_last > 0 ? fmax(1e-8, sqp->reg_last / 3) : 1e-4)
+      double next = reg == 0.0 ? (sqp->reg_last > 0 ? ic_max(1e-8, sqp->reg_last / 3) : 1e-4)
                                : 8.0 * reg;
       for (k = 0; k <= sqp->N; ++k) {
         ic_qp_stage* q = &sqp->qp.stages[k];
@@ -451,9 +451,9 @@ IC_STATIC int ic_sqp_line_search(ic_sqp* sqp) {
   for (k = 0; k <= sqp->N; ++k) {
     const ic_qp_stage* q = &sqp->qp.stages[k];
     slope += ic_dot(q->nu, q->r, q->u) + ic_dot(q->nx, q->q, q->x);
-    if (k < sqp->N) sqp->multiplier_max = fmax(sqp->multiplier_max,
+    if (k < sqp->N) sqp->multiplier_max = ic_max(sqp->multiplier_max,
                                                ic_norm_inf(q->nxn, sqp->qp.stages[k + 1].lam));
-    sqp->multiplier_max = fmax(sqp->multiplier_max, ic_norm_inf(q->nc, q->mu));
+    sqp->multiplier_max = ic_max(sqp->multiplier_max, ic_norm_inf(q->nc, q->mu));
   }
   theta = ic_sqp_infeasibility(sqp, 0, &phi);
   for (;;) {
@@ -597,7 +597,7 @@ IC_STATIC int ic_sqp_start(ic_sqp* sqp, const double* p) {
   ic_sqp_project(sqp);
   if ((status = ic_sqp_relinearize(sqp)) == IC_SQP_SOLVED) {
     double cost, theta = ic_sqp_infeasibility(sqp, 0, &cost);
-    sqp->theta_max = 1e4 * fmax(1.0, theta);
+    sqp->theta_max = 1e4 * ic_max(1.0, theta);
   }
   return status;
 }
