@@ -1,7 +1,10 @@
-"""The exported C solver: time per step over a warm-started closed loop, build time, code size.
+"""The exported C solvers side by side: time per step over a warm-started closed loop, build
+time, generated code and static memory, for impactc_sqp, the qrqp export and IMPACT's export.
 
-Run by `make bench`; writes benchmarks/RESULTS.md (with IMPACT's export of the same problems
-side by side when bench_impact.py can run it). Not a test: numbers depend on the machine.
+Run by `make bench`; writes benchmarks/RESULTS.md. Not a test: the numbers depend on the
+machine, which is shared and noisy, so every comparison is also given as a ratio measured in
+the same run. Where valgrind is installed, a callgrind profile of impactc_sqp says where the
+instructions of a step go.
 """
 
 from __future__ import annotations
@@ -9,101 +12,323 @@ from __future__ import annotations
 import datetime
 import json
 import platform
+import re
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 HERE = Path(__file__).resolve().parent
-PROBLEMS = ("motor", "cart_pendulum")
-STEPS = 300
-REPEAT = 5
+REPEAT = 3
+SQP = "impactc_sqp"
+QRQP = "qrqp"
 
 
-def sh(command: list[str], cwd: Path) -> str:
-    return subprocess.run(command, cwd=cwd, check=True, capture_output=True, text=True).stdout
+@dataclass(frozen=True)
+class Case:
+    problem: str
+    solver: str                 # impactc_sqp or qrqp (sqpmethod + qrqp)
+    N: int | None = None        # None: the file's
+    options: tuple[str, ...] = ()
+    steps: int = 300
+
+    @property
+    def label(self) -> str:
+        extra = " GN" if "hessian=gauss_newton" in self.options else ""
+        return f"{self.solver}{extra}"
 
 
-def build(problem: str, qpsol: str, out: Path) -> dict:
-    start = time.perf_counter()
-    sh([sys.executable, "-m", "impactc", "build", f"problems/{problem}.yaml", "-o", str(out),
-        "--qpsol", qpsol], ROOT)
-    build_time = time.perf_counter() - start
-    code = sum((out / f).stat().st_size for f in (f"{problem}.c", f"{problem}_casadi.c"))
-    exe = out / "timing"
-    sh(["cc", "-O2", "-std=c99", f"-DPREFIX={problem}", f'-DHEADER="{problem}.h"', f"-I{out}",
-        f"-I{HERE}", "-o", str(exe), str(HERE / "closed_loop_timing.c"),
-        str(out / f"lib{problem}.a"),
-        "-lm"], out)
-    timing = {}
-    for mode in ("", "ftz"):
+def cases() -> list[Case]:
+    gn = ("hessian=gauss_newton",)
+    out = []
+    for problem in ("motor", "cart_pendulum"):
+        for N in (25, 50, 100, 200):
+            out += [Case(problem, SQP, N), Case(problem, QRQP, N)]
+        out.append(Case(problem, SQP, None, gn))
+    out += [Case("chain", SQP), Case("chain", SQP, None, gn), Case("chain", QRQP, steps=100),
+            Case("race_car", SQP, steps=100), Case("race_car", QRQP, steps=4)]
+    return out
+
+
+@dataclass
+class Row:
+    case: Case
+    N: int = 0
+    build_s: float = 0.0
+    code_bytes: int = 0
+    static_bytes: int = 0
+    timing: dict[str, float] = field(default_factory=dict)
+    error: str = ""
+
+
+def sh(command: list[str], cwd: Path, timeout: float = 1800) -> str:
+    return subprocess.run(command, cwd=cwd, check=True, capture_output=True, text=True,
+                          timeout=timeout).stdout
+
+
+def build_args(case: Case, out: Path) -> list[str]:
+    args = [sys.executable, "-m", "impactc", "build", f"problems/{case.problem}.yaml", "-o",
+            str(out)]
+    args += ["--solver", SQP] if case.solver == SQP else ["--solver", "sqpmethod", "--qpsol",
+                                                          QRQP]
+    if case.N is not None:
+        args += ["--N", str(case.N)]
+    for option in case.options:
+        args += ["--option", option]
+    return args
+
+
+def timing_program(problem: str, out: Path, debug: bool = False) -> Path:
+    """The closed-loop timer, linked with the export (or, for a profile, compiled with its
+    sources and -g)."""
+    exe = out / ("timing_g" if debug else "timing")
+    common = ["cc", "-O2", "-std=c99", f"-DPREFIX={problem}", f'-DHEADER="{problem}.h"',
+              f"-I{out}", f"-I{HERE}", "-o", str(exe), str(HERE / "closed_loop_timing.c")]
+    if debug:
+        # not inlined, so that every instruction is counted in the function it belongs to
+        sh(common[:2] + ["-g", "-fno-inline"] + common[2:] + [str(out / f"{problem}.c"),
+                                              str(out / f"{problem}_casadi.c"), "-lm"], out)
+    else:
+        sh(common + [str(out / f"lib{problem}.a"), "-lm"], out)
+    return exe
+
+
+def measure(case: Case, scratch: Path) -> Row:
+    out = scratch / f"{case.problem}_{case.label.replace(' ', '_')}_{case.N}"
+    row = Row(case)
+    try:
+        start = time.perf_counter()
+        built = subprocess.run(build_args(case, out), cwd=ROOT, capture_output=True, text=True)
+        row.build_s = time.perf_counter() - start
+        if built.returncode not in (0, 3):  # 3: built, but the smoke run did not solve
+            raise subprocess.CalledProcessError(built.returncode, built.args, built.stdout,
+                                                built.stderr)
+        manifest = json.loads((out / "manifest.json").read_text())
+        row.N = int(manifest["dimensions"]["N"])
+        row.code_bytes = sum(p.stat().st_size for p in out.iterdir()
+                             if p.suffix in (".c", ".h") and not p.stem.startswith(
+                                 ("hello_world", f"{case.problem}_mex")) and
+                             "sfunction" not in p.stem)
+        exe = timing_program(case.problem, out)
         runs = []
         for _ in range(REPEAT):  # a shared machine is noisy: the best of a few runs
-            words = sh([str(exe), str(STEPS), mode], out).split()
+            words = sh([str(exe), str(case.steps)], out).split()
             runs.append(dict(zip(words[::2], map(float, words[1::2]), strict=True)))
-        timing[mode or "plain"] = min(runs, key=lambda r: r["median_us"])
-    return {"problem": problem, "qpsol": qpsol, "build_s": build_time, "code_bytes": code,
-            **timing}
+        row.timing = min(runs, key=lambda r: r["median_us"])
+        row.static_bytes = int(row.timing.get("static_bytes", 0))
+    except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as err:
+        text = getattr(err, "stderr", "") or str(err)
+        row.error = " ".join(str(text).split())[-200:]
+    return row
 
 
 def impact_rows(scratch: Path) -> list[dict]:
     """IMPACT's export, measured by bench_impact.py in its own environment (if installed)."""
     python = ROOT / ".venv-impact" / "bin" / "python"
     runner = HERE / "bench_impact.py"
+    problems = ("motor", "cart_pendulum")
     if not python.exists():
         return [{"problem": p, "error": "impact-meco is not installed in .venv-impact"}
-                for p in PROBLEMS]
+                for p in problems]
     rows = []
-    for problem in PROBLEMS:
+    for problem in problems:
         try:
             out = sh([str(python), str(runner), problem, str(scratch / f"impact_{problem}"),
-                      str(STEPS)], ROOT)
+                      "300"], ROOT)
             rows.append(json.loads(out.strip().splitlines()[-1]))
         except subprocess.CalledProcessError as err:
             rows.append({"problem": problem, "error": (err.stderr or "").strip()[-300:]})
     return rows
 
 
+# ---- the profile: where a step's instructions go ----
+
+PHASES = (  # (what, the function whose inclusive cost it is)
+    ("the whole solve (the C API's solve)", "{problem}_solve"),
+    ("derivatives: values and Jacobians (CasADi-generated)", "ic_sqp_linearize"),
+    ("derivatives: Hessians (CasADi-generated)", "ic_sqp_hessian"),
+    ("KKT residuals of the convergence test", "ic_sqp_residuals"),
+    ("the QP (all of it)", "ic_qp_solve"),
+    ("  of which Riccati factorization", "ic_lq_factor"),
+    ("  of which Riccati solves", "ic_lq_solve"),
+    ("  of which the QP's self-check (stationarity)", "ic_qp_stationarity"),
+    ("the line search (trial evaluations included)", "ic_sqp_line_search"),
+    ("dense kernels, wherever called (gemm, gemv, copies, Cholesky)", "ic_gemm|ic_gemm_tn|"
+     "ic_gemv_n|ic_gemv_t|ic_copy|ic_fill|ic_potrf|ic_potrs"),
+)
+
+
+def profile(problem: str, scratch: Path) -> list[tuple[str, float]] | None:
+    """Instructions per warm step by phase: inclusive callgrind costs, the difference of two
+    loop lengths so that the cold first step and the set-up cancel."""
+    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
+        return None
+    out = scratch / f"profile_{problem}"
+    sh(build_args(Case(problem, SQP), out), ROOT)
+    exe = timing_program(problem, out, debug=True)
+    costs = []
+    for steps in (101, 201):
+        data = out / f"callgrind_{steps}.out"
+        sh(["valgrind", "--tool=callgrind", f"--callgrind-out-file={data}", str(exe),
+            str(steps)], out)
+        costs.append(_inclusive(sh(["callgrind_annotate", "--inclusive=yes", "--threshold=100",
+                                    str(data)], out)))
+    rows = []
+    for what, names in PHASES:
+        wanted = names.format(problem=problem).split("|")
+        per_step = sum(costs[1].get(n, 0.0) - costs[0].get(n, 0.0) for n in wanted) / 100
+        rows.append((what, per_step))
+    return rows
+
+
+def _inclusive(report: str) -> dict[str, float]:
+    """function name -> its largest inclusive cost in a callgrind_annotate report"""
+    costs: dict[str, float] = {}
+    for line in report.splitlines():
+        match = re.match(r"\s*([\d,]+)\s+(?:\([^)]*\)\s+)?\S*?:(\w+)", line)
+        if match:
+            name, count = match.group(2), float(match.group(1).replace(",", ""))
+            costs[name] = max(costs.get(name, 0.0), count)
+    return costs
+
+
+# ---- the report ----
+
+TARGETS = (  # (what, problem, label, N, key, limit, unit) of issue 9
+    ("motor, µs/step", "motor", SQP, 50, "median_us", 10.0, "µs"),
+    ("cart pendulum, µs/step converged", "cart_pendulum", SQP, 40, "median_us", 100.0, "µs"),
+    ("cart pendulum GN, µs/step converged", "cart_pendulum", f"{SQP} GN", 40, "median_us",
+     100.0, "µs"),
+    ("chain, µs/step", "chain", SQP, 40, "median_us", 1000.0, "µs"),
+    ("chain GN, µs/step", "chain", f"{SQP} GN", 40, "median_us", 1000.0, "µs"),
+    ("cart pendulum build", "cart_pendulum", SQP, 40, "build_s", 3.0, "s"),
+    ("cart pendulum generated C", "cart_pendulum", SQP, 40, "code_bytes", 200e3, "bytes"),
+    ("chain build", "chain", SQP, 40, "build_s", 10.0, "s"),
+    ("chain GN build", "chain", f"{SQP} GN", 40, "build_s", 10.0, "s"),
+)
+
+
+def value(row: Row, key: str) -> float:
+    return row.timing.get(key, float("nan")) if key.endswith("_us") else getattr(row, key)
+
+
+def find(rows: list[Row], problem: str, label: str, N: int) -> Row | None:
+    return next((r for r in rows if r.case.problem == problem and r.case.label == label
+                 and r.N == N and not r.error), None)
+
+
+def table(rows: list[Row]) -> list[str]:
+    lines = ["| problem | N | solver | median µs/step | max µs/step | × faster than qrqp | "
+             "mean SQP iterations | µs per SQP iteration | failures | build s | C bytes | "
+             "static bytes |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        c = r.case
+        if r.error:
+            lines.append(f"| {c.problem} | {c.N or ''} | {c.label} | not measured: {r.error} "
+                         "| | | | | | | | |")
+            continue
+        base = find(rows, c.problem, QRQP, r.N)
+        ratio = (f"{base.timing['median_us'] / r.timing['median_us']:.1f}"
+                 if base and c.solver == SQP else "")
+        t = r.timing
+        lines.append(f"| {c.problem} | {r.N} | {c.label} | {t['median_us']:.1f} | "
+                     f"{t['max_us']:.1f} | {ratio} | {t['mean_iterations']:.2f} | "
+                     f"{t['us_per_iteration']:.1f} | {int(t['failures'])} of {c.steps} | {r.build_s:.1f} | "
+                     f"{r.code_bytes:,d} | {r.static_bytes:,d} |")
+    return lines
+
+
+def scaling(rows: list[Row]) -> list[str]:
+    lines = ["The closed loop of 300 steps spans 300 T/N seconds: at N 200 it is all transient, "
+             "at N 50 mostly at rest, so the SQP iterations per step differ; the time per SQP "
+             "iteration is the measure of the solver's cost in N.", "",
+             "| problem | solver | median per step: N 200 / N 50 | per SQP iteration: "
+             "N 200 / N 50 (target ≤ 4.5) |", "|---|---|---|---|"]
+    for problem in ("motor", "cart_pendulum"):
+        for label in (SQP, QRQP):
+            a, b = find(rows, problem, label, 50), find(rows, problem, label, 200)
+            if a and b:
+                lines.append(f"| {problem} | {label} | "
+                             f"{b.timing['median_us'] / a.timing['median_us']:.2f} | "
+                             f"{b.timing['us_per_iteration'] / a.timing['us_per_iteration']:.2f}"
+                             " |")
+    return lines
+
+
+def targets(rows: list[Row]) -> list[str]:
+    lines = ["| target | limit | measured | met? |", "|---|---|---|---|"]
+    for what, problem, label, N, key, limit, unit in TARGETS:
+        row = find(rows, problem, label, N)
+        if row is None:
+            lines.append(f"| {what} | {limit:g} {unit} | not measured | no |")
+            continue
+        v = value(row, key)
+        verdict = "yes" if v <= limit else f"no: {v / limit:.1f}× the limit"
+        lines.append(f"| {what} | {limit:,.0f} {unit} | {v:,.1f} {unit} | {verdict} |")
+    return lines
+
+
+def impact_table(theirs: list[dict], rows: list[Row]) -> list[str]:
+    lines = ["| problem | IMPACT median µs/step | max µs/step | median with FTZ | build s | "
+             "C bytes | impactc_sqp × faster |", "|---|---|---|---|---|---|---|"]
+    for r in theirs:
+        if "error" in r:
+            lines.append(f"| {r['problem']} | not measured: {r['error']} | | | | | |")
+            continue
+        ours = find(rows, r["problem"], SQP, 50 if r["problem"] == "motor" else 40)
+        ratio = f"{r['median_us'] / ours.timing['median_us']:.0f}" if ours else ""
+        lines.append(f"| {r['problem']} | {r['median_us']:.1f} | {r['max_us']:.1f} | "
+                     f"{r.get('ftz_median_us', float('nan')):.1f} | {r['build_s']:.1f} | "
+                     f"{r['code_bytes']:,d} | {ratio} |")
+    return lines
+
+
+def profile_table(profiles: dict[str, list[tuple[str, float]] | None]) -> list[str]:
+    if not any(profiles.values()):
+        return ["valgrind is not installed: no profile."]
+    lines = []
+    for problem, phases in profiles.items():
+        if not phases:
+            continue
+        total = phases[0][1]
+        lines += [f"{problem} (impactc_sqp with the file's settings, compiled -O2 -fno-inline "
+                  "so that each function's instructions are its own):", "",
+                  "| phase | instructions per warm step | share of the solve |", "|---|---|---|"]
+        for what, count in phases:
+            lines.append(f"| {what} | {count:,.0f} | {100 * count / total:.0f} % |")
+        lines.append("")
+    return lines
+
+
 def main() -> None:
     with tempfile.TemporaryDirectory() as scratch_dir:
         scratch = Path(scratch_dir)
-        ours = [build(p, "qrqp", scratch / p) for p in PROBLEMS]
+        rows = []
+        for case in cases():
+            rows.append(measure(case, scratch))
+            print(table([rows[-1]])[-1], flush=True)
         theirs = impact_rows(scratch)
+        profiles = {p: profile(p, scratch) for p in ("motor", "cart_pendulum")}
     lines = ["# Benchmarks", "",
              f"Machine: {platform.machine()}, {platform.processor() or platform.platform()}, "
-             f"Python {platform.python_version()}. Date: {datetime.date.today()}.", "",
-             f"Exported C solver, warm-started closed loop of {STEPS} steps (the plant is the "
-             "model; the first, cold step is left out), -O2; each number is the best median of "
-             f"{REPEAT} runs (this shared 2-core machine varies by up to 30% from run to run). "
-             "IMPACT's export is built as IMPACT ships it (its 'standard' mode, -O1); 'FTZ' runs "
-             "with denormals flushed to zero by the processor.", "",
-             "| tool | problem | qpsol | median µs/step | max µs/step | median with FTZ | "
-             "mean iterations | build s | C code bytes |", "|---|---|---|---|---|---|---|---|---|"]
-    for r in ours:
-        lines.append(f"| impactc | {r['problem']} | {r['qpsol']} | {r['plain']['median_us']:.1f} "
-                     f"| {r['plain']['max_us']:.1f} | {r['ftz']['median_us']:.1f} | "
-                     f"{r['plain']['mean_iterations']:.2f} | {r['build_s']:.1f} | "
-                     f"{r['code_bytes']:,d} |")
-    for r in theirs:
-        if "error" in r:
-            lines.append(f"| IMPACT | {r['problem']} | qrqp | not measured: {r['error']} "
-                         "| | | | | |")
-        else:
-            lines.append(f"| IMPACT | {r['problem']} | qrqp | {r['median_us']:.1f} | "
-                         f"{r['max_us']:.1f} | {r.get('ftz_median_us', float('nan')):.1f} | "
-                         f"{r['mean_iterations']:.2f} | {r['build_s']:.1f} | "
-                         f"{r['code_bytes']:,d} |")
-    lines += ["", "Denormal numbers: a warm-started active-set solve lets multipliers and states "
-              "decay from step to step; once denormal they slow every operation on them. "
-              "impactc's export flushes hot-start values below 1e-150 to zero (in C and in the "
-              "Python path alike), so its FTZ column equals its plain one; IMPACT's export is "
-              "slowed by the difference between its two columns.",
-              "", "The exported solver loops one generated sqpmethod iteration per call (that is "
-              "how it knows its status and iterations); the motor, small, is generated as one "
-              "expanded graph, the cart pendulum with its stage functions mapped (generated once, "
-              "called in a loop)."]
+             f"Python {platform.python_version()}. Date: {datetime.date.today()}. Written by "
+             "`make bench` (benchmarks/bench_export.py); every number below is from one run.", "",
+             "Each exported solver runs a warm-started closed loop through its C API (the plant "
+             "is the model, the first, cold step left out), compiled with the folder's own "
+             f"Makefile; each time is the best median of {REPEAT} runs. qrqp is the export of "
+             "CasADi's sqpmethod with qrqp; impactc_sqp is impactc's own SQP (exact Hessian, "
+             "'GN': `--option hessian=gauss_newton`). C bytes: the solver's sources (API, "
+             "runtime, generated functions); static bytes: the controller's struct, all the "
+             "memory a solve uses (no heap).", "", *table(rows), "",
+             "## Linear in the horizon", "", *scaling(rows), "",
+             "## Issue 9's targets", "", *targets(rows), "",
+             "## IMPACT's export (impact-meco, sqpmethod + qrqp, its default -O1 build)", "",
+             *impact_table(theirs, rows), "",
+             "## Where a step's time goes (callgrind)", "", *profile_table(profiles)]
     text = "\n".join(lines) + "\n"
     (HERE / "RESULTS.md").write_text(text)
     print(text)

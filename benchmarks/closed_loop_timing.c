@@ -20,6 +20,7 @@
 
 int main(int argc, char** argv) {
   int steps = argc > 1 ? atoi(argv[1]) : 200, step, i, failures = 0, iterations = 0;
+  double total = 0.0;
   double x[64], x_next[64], u[64], *times = (double*)malloc(sizeof(double) * (size_t)steps);
   API(struct)* m = API(initialize)(NULL, NULL);
   if (argc > 2 && strcmp(argv[2], "ftz") == 0) {
@@ -34,15 +35,20 @@ int main(int argc, char** argv) {
     t0 = now();
     failures += API(solve)(m) != 0;
     times[step] = now() - t0;
-    iterations += API(get_stats)(m)->iterations;
+    if (step > 0) {
+      iterations += API(get_stats)(m)->iterations;
+      total += times[step];
+    }
     API(get)(m, "u_opt", IMPACT_ALL, 0, u, IMPACT_FULL);
     API(simulate)(m, x, u, x_next);
     for (i = 0; i < API(get_nx)(m); ++i) x[i] = x_next[i];
   }
   qsort(times + 1, (size_t)(steps - 1), sizeof(double), compare); /* step 0 is a cold start */
-  printf("median_us %.2f max_us %.2f mean_iterations %.2f failures %d\n",
-         1e6 * times[1 + (steps - 1) / 2], 1e6 * times[steps - 1],
-         (double)iterations / steps, failures);
+  /* the warm steps only: step 0 is a cold start */
+  printf("median_us %.2f max_us %.2f mean_iterations %.2f us_per_iteration %.2f failures %d "
+         "static_bytes %lu\n", 1e6 * times[1 + (steps - 1) / 2], 1e6 * times[steps - 1],
+         (double)iterations / (steps - 1), iterations ? 1e6 * total / iterations : 0.0,
+         failures, (unsigned long)sizeof(*m));
   API(destroy)(m);
   free(times);
   return 0;

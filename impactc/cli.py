@@ -16,7 +16,8 @@ from typing import Any
 import click
 
 from impactc import __version__
-from impactc.errors import BuildError, EnvironmentProblem, ProblemError, UsageError
+from impactc.errors import (BuildError, EnvironmentProblem, ProblemError, SolverFailure,
+                            UsageError)
 from impactc.registries import INTEGRATORS, METHODS
 
 EXIT_INPUT, EXIT_ENVIRONMENT, EXIT_SOLVER, EXIT_INTERNAL = 1, 2, 3, 70
@@ -38,6 +39,9 @@ def _guarded(command: Callable[..., int | None]) -> Callable[..., None]:
         except EnvironmentProblem as err:
             click.echo(f"impactc: error: {err}", err=True)
             code = EXIT_ENVIRONMENT
+        except SolverFailure as err:
+            click.echo(f"impactc: not solved: {err}", err=True)
+            code = EXIT_SOLVER
         except BuildError as err:  # generated code that does not build: a bug
             click.echo(f"impactc: build failed: {err}", err=True)
             click.echo("impactc: this is a bug in impactc: please report it", err=True)
@@ -109,6 +113,9 @@ def _problem_options(command: Callable[..., Any]) -> Callable[..., Any]:
                      help="Override a parameter; VALUE is JSON (--set x_s=[-3,0])."),
         click.option("--solver", help="Override the solver (sqpmethod, ipopt, clarabel, ...)."),
         click.option("--qpsol", help="Override the QP solver of sqpmethod."),
+        click.option("--option", "solver_options", multiple=True, metavar="KEY=VALUE",
+                     help="Set a solver option; VALUE is JSON or a word (--option "
+                          "hessian=gauss_newton --option max_iter=20)."),
         click.option("--method", type=click.Choice(list(METHODS))),
         click.option("--N", "N", type=click.IntRange(min=1),
                      help="Override the number of intervals."),
@@ -120,11 +127,13 @@ def _problem_options(command: Callable[..., Any]) -> Callable[..., Any]:
 
 
 def _compile(file: str, sets: tuple[str, ...], solver: str | None, qpsol: str | None,
-             method: str | None, N: int | None, integrator: str | None) -> Any:
+             solver_options: tuple[str, ...], method: str | None, N: int | None,
+             integrator: str | None) -> Any:
     """The problem's Nlp, its warnings printed first (on stderr, before any result)."""
     from impactc.frontend.overrides import Overrides
     from impactc.pipeline import compile_nlp
-    overrides = Overrides(Overrides.parse_sets(sets), solver, qpsol, method, N, integrator)
+    overrides = Overrides(Overrides.parse_sets(sets), solver, qpsol, method, N, integrator,
+                          Overrides.parse_options(solver_options))
     nlp = compile_nlp(file, overrides)
     for warning in nlp.problem.warnings:
         click.echo(str(warning), err=True)

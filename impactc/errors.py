@@ -34,6 +34,10 @@ class EnvironmentProblem(ImpactcError):
     """Something on the machine, not in the input: a missing tool, an unwritable folder."""
 
 
+class SolverFailure(ImpactcError):
+    """A solver ran and did not solve the problem (the exported one in a build's smoke run)."""
+
+
 class BuildError(ImpactcError):
     """A toolchain command failed: the command, its exit code and its output."""
 

@@ -41,7 +41,10 @@ SOLVERS: dict[str, SolverInfo] = {
     "sqpmethod": SolverInfo("sqpmethod", "nlp", True, "nlpsol", _QUIET_SQP),
     "ipopt": SolverInfo("ipopt", "nlp", False, "nlpsol",
                         {"print_time": False, "error_on_fail": False,
-                         "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-10}}),
+                         # bounds held exactly (ipopt relaxes them by 1e-8 relative else,
+                         # and a control at 10 would come back as 10.0000001)
+                         "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-10,
+                                   "bound_relax_factor": 0}}),
     "fatrop": SolverInfo("fatrop", "nlp", False, "nlpsol",
                          {"print_time": False, "error_on_fail": False,
                           "structure_detection": "auto", "fatrop": {"print_level": 0}}),

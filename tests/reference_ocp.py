@@ -37,6 +37,7 @@ class Ocp:
     T_bounds: tuple[float, float, float] = (0.1, 10.0, 1.0)  # min, max, guess
     x_guess: Fn | None = None  # k -> x
     z_guess: Any = None
+    u_guess: Any = None
 
 
 def _rk4(ocp: Ocp, x: Any, u: Any, t: Any, h: Any, steps: int, euler: bool) -> tuple[Any, Any]:
@@ -143,6 +144,9 @@ def solve(ocp: Ocp, method: str = "rk4", steps: int = 1, degree: int = 3,
     if ocp.x_guess:
         for k in range(N + 1):
             opti.set_initial(X[:, k], ocp.x_guess(k))
+    if ocp.u_guess is not None:
+        for k in range(N):
+            opti.set_initial(U[:, k], ocp.u_guess)
     opti.minimize(J)
     opti.solver("ipopt", {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes",
                                                          "tol": 1e-12,

@@ -102,8 +102,88 @@ def cart_pendulum_dae(N: int = 20) -> ref.Ocp:
         x_guess=lambda k: [0.5 * k / N, 0.5 * k / N, -1, 0, 0, 0])
 
 
+def obstacle(N: int = 40) -> ref.Ocp:
+    center, radius = np.array([0.45, 0.55]), 0.2
+    return ref.Ocp(
+        nx=3, nu=2, N=N, T=None,
+        ode=lambda x, u, z, t: ca.vertcat(u[0] * ca.cos(x[2]), u[0] * ca.sin(x[2]), u[1]),
+        stage_sum=lambda x, u, z, k: 1e-3 * (u[0] ** 2 + u[1] ** 2),
+        terminal=lambda x, T: T, x0=[0, 0, 0.7854], xf={0: 1, 1: 1},
+        path=[(lambda x, u: u[0], 0, 1, True, False), (lambda x, u: u[1], -3, 3, True, False),
+              (lambda x, u: (x[0] - center[0]) ** 2 + (x[1] - center[1]) ** 2, radius ** 2,
+               ca.inf, False, True)],
+        T_bounds=(0.5, 10, 2), x_guess=lambda k: [k / N, k / N, 0.7854], u_guess=[0.8, 0])
+
+
+def cart_pendulum_mpc(N: int = 40) -> ref.Ocp:
+    Q = np.array([10, 10, 0.1, 0.1])
+    return ref.Ocp(
+        nx=4, nu=1, N=N, T=2.0,
+        ode=lambda x, u, z, t: pendulum_ode(x, u, 0.5, 1.0, 2.0, 9.81),
+        integral=lambda x, u, z, t: ca.sumsqr(np.sqrt(Q) * x) + 0.05 * u ** 2,
+        x0=[0, 0.25, 0, 0], xf={0: 0, 1: 0, 2: 0, 3: 0}, u_bounds=(-20, 20),
+        path=[(lambda x, u: x[0], -1, 1, False, True)])
+
+
+def swingup(N: int = 40) -> ref.Ocp:
+    return ref.Ocp(
+        nx=4, nu=1, N=N, T=4.0,
+        ode=lambda x, u, z, t: pendulum_ode(x, u, 0.5, 1.0, 2.0, 9.81),
+        integral=lambda x, u, z, t: 1e-2 * u ** 2 + ca.sumsqr(x),
+        x0=[0, 3.14159265, 0, 0], xf={0: 0, 1: 0, 2: 0, 3: 0}, u_bounds=(-25, 25),
+        path=[(lambda x, u: x[0], -1.5, 1.5, False, True)],
+        x_guess=lambda k: [0, 3.14159265 * (1 - k / N), 0, 0])
+
+
+def race_car_ode(x, u):
+    s, n, alpha, speed = (x[i] for i in range(4))
+    kappa = 0.6 * ca.sin(0.8 * s)
+    sdot = speed * ca.cos(alpha) / (1 - n * kappa)
+    return ca.vertcat(sdot, speed * ca.sin(alpha), speed * ca.tan(u[1]) / 0.5 - kappa * sdot,
+                      u[0])
+
+
+def race_car(N: int = 100) -> ref.Ocp:
+    return ref.Ocp(
+        nx=4, nu=2, N=N, T=3.0, ode=lambda x, u, z, t: race_car_ode(x, u),
+        integral=lambda x, u, z, t: 0.05 * u[0] ** 2 + 0.5 * u[1] ** 2,
+        terminal=lambda x, T: -x[0], x0=[0, 0, 0, 1],
+        path=[(lambda x, u: x[1], -0.35, 0.35, False, True),
+              (lambda x, u: u[0], -4, 4, True, False), (lambda x, u: u[1], -0.6, 0.6, True, False),
+              (lambda x, u: x[3], 0, ca.inf, False, True),
+              (lambda x, u: x[3] - (3 - 1.5 * ca.exp(-(x[0] - 4) ** 2)), -ca.inf, 0, False, True)],
+        x_guess=lambda k: [6 * k / N, 0, 0, 2])
+
+
+def chain_ode(x, u):
+    D, L, m, g = 1.0, 0.033, 0.033, 9.81
+    p = [ca.DM.zeros(3), x[0:3], x[3:6], x[6:9]]
+    f = [D * (1 - L / ca.norm_2(p[i + 1] - p[i])) * (p[i + 1] - p[i]) for i in range(3)]
+    gravity = ca.vertcat(0, 0, g)
+    return ca.vertcat(x[9:12], x[12:15], u, (f[1] - f[0]) / m - gravity,
+                      (f[2] - f[1]) / m - gravity)
+
+
+CHAIN_REST = np.array([0.329904996432, 0, -0.347668029603, 0.670095003568, 0,
+                       -0.347668029603, 1, 0, 0, 0, 0, 0, 0, 0, 0])
+
+
+def chain(N: int = 40) -> ref.Ocp:
+    return ref.Ocp(
+        nx=15, nu=3, N=N, T=8.0, ode=lambda x, u, z, t: chain_ode(x, u),
+        integral=lambda x, u, z, t: (25 * ca.sumsqr(x[0:9] - CHAIN_REST[0:9])
+                                     + ca.sumsqr(x[9:15]) + 0.1 * ca.sumsqr(u)),
+        x0=[0.25, 0.15, -0.30, 0.60, 0.25, -0.25, 0.9, 0.3, 0.1, 0, 0, 0, 0, 0, 0],
+        u_bounds=(-1, 1),
+        path=[(lambda x, u: x[1], -0.05, ca.inf, False, True),
+              (lambda x, u: x[4], -0.05, ca.inf, False, True)],
+        x_guess=lambda k: [0.33, 0, -0.35, 0.67, 0, -0.35, 1] + [0] * 8)
+
+
 REFERENCES = {"motor": motor, "pendulum": pendulum, "cart_pendulum": cart_pendulum,
-              "min_time": min_time, "tracking": tracking, "cart_pendulum_dae": cart_pendulum_dae}
+              "min_time": min_time, "tracking": tracking, "cart_pendulum_dae": cart_pendulum_dae,
+              "obstacle": obstacle, "cart_pendulum_mpc": cart_pendulum_mpc, "swingup": swingup,
+              "race_car": race_car, "chain": chain}
 
 
 def test_every_example_has_a_reference() -> None:
@@ -240,3 +320,30 @@ def test_stage_form_of_a_free_end_time_is_a_state() -> None:
     lbx, ubx, *_ = ocp.stage(0).bounds(ocp.stage_parameters(0, ocp.p_default))
     assert float(lbx[2]) == 0.1 and float(ubx[2]) == 10  # T's bounds at k = 0
     assert np.all(np.array(lbx[:2]) == 0) and np.all(np.array(ubx[:2]) == 0)  # x(0) == 0
+
+
+# ---- impactc_sqp: impactc's own SQP, compiled once per problem, called through its bindings ----
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(REFERENCES))
+def test_impactc_sqp_reaches_the_reference_optimum(name: str) -> None:
+    nlp = compile_nlp(ROOT / "problems" / f"{name}.yaml", Overrides(solver="impactc_sqp"))
+    result = Solver(nlp).solve()
+    assert result.solver == "impactc_sqp" and result.success, (result.status, result.residuals)
+    method = "collocation" if nlp.method.integrator == "collocation" else nlp.method.integrator
+    expected, _, _ = ref.solve(REFERENCES[name](), method=method, steps=nlp.method.steps,
+                               degree=nlp.method.degree, scheme=nlp.method.scheme)
+    assert_same_objective(result.objective, expected)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["motor", "pendulum", "min_time", "cart_pendulum_dae"])
+def test_impactc_sqp_on_direct_collocation_reaches_the_reference(name: str) -> None:
+    N = 12
+    nlp = compile_nlp(ROOT / "problems" / f"{name}.yaml",
+                      Overrides(method="direct_collocation", N=N, solver="impactc_sqp"))
+    result = Solver(nlp).solve()
+    assert result.solver == "impactc_sqp" and result.success, (result.status, result.residuals)
+    expected, _, _ = ref.solve(REFERENCES[name](N), method="collocation",
+                               degree=nlp.method.degree, scheme=nlp.method.scheme)
+    assert_same_objective(result.objective, expected)

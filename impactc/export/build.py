@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from impactc.errors import EnvironmentProblem, UsageError
+from impactc.errors import EnvironmentProblem, SolverFailure, UsageError
 from impactc.export import codegen, toolchain
 from impactc.export.backends import Backend, backend_for
 from impactc.export.render import manifest, render_targets, view
@@ -34,6 +34,7 @@ class BuildReport:
     static_memory: int = 0  # bytes of one controller's struct
     hello_world: dict[str, str] = field(default_factory=dict)
     note: str = ""  # why the exported solver is not the one the problem file names
+    not_solved: str = ""  # a smoke run's output where the exported solver did not solve
     solver: str = ""
 
     def summary(self) -> str:
@@ -70,6 +71,10 @@ def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     report.directory = output
+    if report.not_solved:
+        tail = "\n  ".join(report.not_solved.strip().splitlines()[-4:])
+        raise SolverFailure(f"built {output}, but the exported solver did not solve the problem "
+                            f"in the smoke run (the hello world):\n  {tail}")
     return report
 
 
@@ -143,7 +148,11 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
         report.compile_time = time.perf_counter() - start
         for target in targets if smoke else []:
             for step in TARGETS[target].after_compile:
-                language, output_text = AFTER_COMPILE[step](directory, nlp.problem.name)
+                try:
+                    language, output_text = AFTER_COMPILE[step](directory, nlp.problem.name)
+                except SolverFailure as failure:  # the folder is fine; its solver did not solve
+                    report.not_solved = report.not_solved or str(failure)
+                    continue
                 report.hello_world[language] = output_text
         report.static_memory = toolchain.sizeof_struct(directory, nlp.problem.name)
     # what the folder's Makefile makes is ours too, even when the user ran make later

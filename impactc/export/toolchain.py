@@ -12,7 +12,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from impactc.errors import BuildError, EnvironmentProblem
+from impactc.errors import BuildError, EnvironmentProblem, SolverFailure
+
+# a hello world's exit code when the solver ran and did not succeed (1: the API refused a call)
+HELLO_NOT_SOLVED = 2
 
 
 def run(command: list[str], cwd: Path, timeout: float = 1200,
@@ -45,12 +48,22 @@ def make(directory: Path, jobs: int = 2) -> str:
 
 
 def run_hello_world_c(directory: Path, name: str) -> str:
-    return run([str(directory / f"hello_world_{name}")], directory)
+    return _smoke([str(directory / f"hello_world_{name}")], directory)
+
+
+def _smoke(command: list[str], directory: Path) -> str:
+    """A hello world's run: its exit code 2 says the solver did not solve (not a bug)."""
+    try:
+        return run(command, directory)
+    except BuildError as err:
+        if err.returncode == HELLO_NOT_SOLVED:
+            raise SolverFailure(err.output) from None
+        raise
 
 
 def run_hello_world_python(directory: Path, name: str) -> str:
     # -B: no __pycache__ in the folder, which holds only what the build lists
-    return run([sys.executable, "-B", f"hello_world_{name}.py"], directory)
+    return _smoke([sys.executable, "-B", f"hello_world_{name}.py"], directory)
 
 
 def make_products(name: str, directory: Path) -> list[str]:

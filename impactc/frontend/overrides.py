@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import copy
 import json
+
+import jsonschema
 from dataclasses import dataclass, field
 from typing import Any
 
 from impactc.diagnostics import did_you_mean
 from impactc.errors import UsageError
+from impactc.frontend.schema import schema
 from impactc.frontend.source import Source
 from impactc.frontend.validation import ValidatedInput
 
@@ -25,6 +28,21 @@ class Overrides:
     method: str | None = None
     N: int | None = None
     integrator: str | None = None
+    solver_options: dict[str, Any] = field(default_factory=dict)
+
+    @staticmethod
+    def parse_options(items: tuple[str, ...]) -> dict[str, Any]:
+        """--option KEY=VALUE: VALUE is JSON (a number, true, a list), else a plain word."""
+        values: dict[str, Any] = {}
+        for item in items:
+            name, sep, text = item.partition("=")
+            if not sep or not name.strip():
+                raise UsageError(f"--option takes KEY=VALUE, got '{item}'")
+            try:
+                values[name.strip()] = json.loads(text)
+            except json.JSONDecodeError:
+                values[name.strip()] = text
+        return values
 
     @staticmethod
     def parse_sets(sets: tuple[str, ...]) -> dict[str, Any]:
@@ -59,7 +77,31 @@ def apply_to_source(source: Source, o: Overrides) -> Source:
                 solver["qpsol"] = o.qpsol
                 solver.pop("qpsol_options", None)
             data["solver"] = solver
+        if o.solver_options:
+            solver = data.setdefault("solver", {"name": "sqpmethod"})
+            if isinstance(solver, dict):
+                _check_known_options(solver.get("name"), o.solver_options)
+                options = solver.get("options") if isinstance(solver.get("options"), dict) \
+                    else {}
+                solver["options"] = {**options, **o.solver_options}
     return Source(source.file, data, source.nodes)
+
+
+def _check_known_options(solver: Any, options: dict[str, Any]) -> None:
+    """Where the schema knows a solver's options, a misspelt --option is a usage error (the
+    file's position would point at the wrong place)."""
+    known = schema()["$defs"].get(f"{solver}_options", {}).get("properties")
+    if not known:
+        return  # CasADi's solvers: their options are CasADi's, checked when it builds them
+    for name, value in options.items():
+        if name not in known:
+            raise UsageError(f"--option {name}: {solver} has no option '{name}'"
+                             f"{did_you_mean(name, list(known))}; options: {', '.join(known)}")
+        error = jsonschema.exceptions.best_match(
+            jsonschema.Draft202012Validator(known[name]).iter_errors(value))
+        if error is not None:
+            raise UsageError(f"--option {name}={json.dumps(value)}: {error.message}; "
+                             f"{known[name]['description']}")
 
 
 def apply_parameters(validated: ValidatedInput, values: dict[str, Any]) -> ValidatedInput:

@@ -670,6 +670,13 @@ IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
   }
   qp->used_ipm = 1;
   status = ic_qp_interior_point(qp);
+  if (status == IC_QP_INFEASIBLE && !qp->any_soft) {
+    /* Along a direction of negative curvature the interior point wanders off as it does on
+     * an infeasible problem: where the reduced Hessian (the equalities only) is not positive
+     * definite, say so, as the caller can regularize. */
+    ic_qp_load_matrices(qp, 0, 0);
+    if (ic_lq_factor(&qp->lq) == IC_NOT_CONVEX) return IC_QP_NOT_CONVEX;
+  }
   if (status != IC_QP_SOLVED && status != IC_QP_MAX_ITER) return status;
   ic_qp_from_interior_point(qp);
   if (qp->any_soft) return status;  /* the active set knows no slacks: no polish */

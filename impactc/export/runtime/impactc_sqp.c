@@ -124,6 +124,11 @@ IC_STATIC void ic_sqp_qp_vectors(ic_sqp* sqp) {
   }
 }
 
+/* a nonnegative distance to a bound, 0 within the bound's rounding */
+IC_STATIC double ic_gap(double distance, double bound) {
+  return distance > 4e-16 * (1.0 + fabs(bound)) ? distance : 0.0;
+}
+
 /* the violation of a value against its bounds */
 IC_STATIC double ic_violation(double v, double lo, double hi) {
   return v < lo ? lo - v : (v > hi ? v - hi : 0.0);
@@ -171,8 +176,10 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
       else v = s->g[i - q->nu - q->nx], lo = s->lg[i - q->nu - q->nx],
            hi = s->ug[i - q->nu - q->nx];
       if (i < q->nu + q->nx) primal = ic_max(primal, ic_violation(v, lo, hi));
-      if (m > 0) comp = ic_max(comp, hi < HUGE_VAL ? m * ic_max(hi - v, 0.0) : m);
-      if (m < 0) comp = ic_max(comp, lo > -HUGE_VAL ? -m * ic_max(v - lo, 0.0) : -m);
+      /* a distance below the bound's own rounding (an iterate on its bound, up to the last
+       * bit) is none: with a large multiplier it would otherwise stall the test */
+      if (m > 0) comp = ic_max(comp, hi < HUGE_VAL ? m * ic_gap(hi - v, hi) : m);
+      if (m < 0) comp = ic_max(comp, lo > -HUGE_VAL ? -m * ic_gap(v - lo, lo) : -m);
     }
   }
   s_d = ic_max(100.0, n_mult ? mult / n_mult : 0.0) / 100.0;
@@ -265,6 +272,10 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
       sqp->print("     QP %d (reg %.1e%s): interior point %d, active set %d; stationarity %.2e\n",
                  status, reg, sqp->qp.any_soft ? ", elastic" : "", sqp->qp.iterations,
                  sqp->qp.active_set_iterations, ic_qp_stationarity(&sqp->qp));
+    }
+    if (status == IC_QP_MAX_ITER && !(ic_qp_stationarity(&sqp->qp) <= 1e-6)) {
+      /* no usable step: a QP at the edge of infeasibility, as the elastic mode handles */
+      status = IC_QP_INFEASIBLE;
     }
     if (status == IC_QP_SOLVED || status == IC_QP_MAX_ITER) {
       curvature = ic_sqp_curvature(sqp, &norm2);

@@ -1,0 +1,171 @@
+"""Stage: C export with impactc_sqp, impactc's own SQP. The exported folders are built, run and
+compared with independent answers: the CasADi closed loop, the Python bindings, ipopt's
+optimum; heap use, sanitizers, the C API contract and the RTI phases are checked for real.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impactc.export.build import build
+from impactc.frontend.overrides import Overrides
+from impactc.frontend.problem import SolverConfig
+from impactc.pipeline import compile_nlp
+from impactc.simulate.closed_loop import closed_loop
+from impactc.solve.solver import Solver
+
+from conftest import ROOT, run_cli
+from test_export import C_TESTS, STRICT, loop_program, parse_loop, sh
+
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
+
+# the problems the qrqp export fails on (max_iter, another local optimum, a stall), and two
+# of the originals; rti: the motor in real-time iterations; tight: to ipopt's tolerance
+TIGHT = {"options": {"tol_stationarity": 1e-10, "tol_feasibility": 1e-10,
+                     "tol_complementarity": 1e-10, "qp_tol": 1e-12}}
+BUILDS = {"motor": {}, "cart_pendulum": {}, "cart_pendulum_mpc": {}, "obstacle": {},
+          "swingup": {}, "race_car": {}, "motor_rti": {"options": {"rti": True}},
+          "motor_tight": TIGHT, "cart_pendulum_tight": TIGHT}
+
+
+def nlp_for(name: str, **extra):
+    problem = name.removesuffix("_rti").removesuffix("_tight")
+    options = BUILDS.get(name, {}).get("options", {})
+    return compile_nlp(ROOT / "problems" / f"{problem}.yaml",
+                       Overrides(solver="impactc_sqp", solver_options=options, **extra))
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("impactc_sqp")
+    return {name: build(nlp_for(name), root / name, f"{name}.yaml").directory
+            for name in BUILDS}
+
+
+def test_build_exports_the_problems_qrqp_fails_on(folders: dict[str, Path]) -> None:
+    for name in ("cart_pendulum_mpc", "obstacle", "swingup", "race_car"):
+        manifest = (folders[name] / "manifest.json").read_text()
+        assert '"name": "impactc_sqp"' in manifest
+        assert "step  9: status 0" in sh([str(folders[name] / f"hello_world_{name}")],
+                                         folders[name])
+
+
+@pytest.mark.parametrize("name", ["cart_pendulum_mpc", "obstacle", "swingup", "race_car"])
+def test_first_solve_in_c_is_ipopts_optimum(name: str, folders: dict[str, Path]) -> None:
+    """The exported C from the file's guess against ipopt on the same transcription."""
+    c = parse_loop(sh([str(loop_program(folders[name], name)), "1"], folders[name]))
+    assert c["status"] == [0]
+    reference = Solver(nlp_for(name), SolverConfig("ipopt")).solve()
+    assert reference.success
+    assert c["objective"][0] == pytest.approx(reference.objective, rel=1e-6, abs=1e-8)
+    np.testing.assert_allclose(np.reshape(c["x_opt"], reference.X.shape, order="F"),
+                               reference.X, rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["motor", "cart_pendulum"])
+def test_closed_loop_equals_the_casadi_loop(name: str, folders: dict[str, Path]) -> None:
+    """C, and the Python bindings over the same C, against a CasADi loop with ipopt, both
+    tight. (Not against sqpmethod + qrqp: its warm-started loop on the cart pendulum passes
+    a 1e-6 residual test 3e-5 away from the optimum ipopt and impactc_sqp agree on.)"""
+    folder, steps = folders[f"{name}_tight"], 60
+    # the pendulum's feedback gains amplify a state's difference: ipopt to 1e-12
+    reference_nlp = compile_nlp(ROOT / "problems" / f"{name}.yaml", Overrides(
+        solver="ipopt", solver_options={"ipopt": {"tol": 1e-12}}))
+    x0 = reference_nlp.problem.parameter(reference_nlp.problem.x_current).values[0]
+    reference = closed_loop(reference_nlp, x0, steps)
+    c = parse_loop(sh([str(loop_program(folder, name)), str(steps)], folder))
+    assert set(c["status"]) == {0}
+    np.testing.assert_allclose(np.array(c["u"]).T, reference.U, rtol=1e-7, atol=1e-8)
+    np.testing.assert_allclose(np.array(c["x"]).T, reference.X[:, 1:], rtol=1e-7, atol=1e-8)
+    python = closed_loop(nlp_for(f"{name}_tight"), x0, steps)  # the bindings' path
+    np.testing.assert_allclose(python.U, np.array(c["u"]).T, rtol=1e-12, atol=1e-12)
+
+
+def test_rti_on_a_linear_quadratic_problem_is_the_exact_solve(folders: dict[str, Path]) -> None:
+    """The motor is linear with a quadratic cost: one QP is the NLP, so real-time iterations
+    (prepare, then feedback after the measurement) give the converged loop."""
+    folder, steps = folders["motor_rti"], 40
+    exact = parse_loop(sh([str(loop_program(folders["motor"], "motor")), str(steps)],
+                          folders["motor"]))
+    rti = parse_loop(sh([str(loop_program(folder, "motor")), str(steps)], folder))
+    assert set(rti["status"]) <= {0, 7}  # IMPACT_RTI_STEP: one step, not a claim of convergence
+    np.testing.assert_allclose(rti["u"], exact["u"], rtol=1e-7, atol=1e-7)
+
+
+def test_no_heap_use_while_solving(folders: dict[str, Path]) -> None:
+    folder = folders["motor"]
+    exe = folder / "malloc_count"
+    wrap = [f"-Wl,--wrap={f}" for f in ("malloc", "calloc", "realloc", "free")]
+    sh(["cc", *STRICT, "-O2", f"-I{folder}", "-o", str(exe), str(C_TESTS / "malloc_count.c"),
+        str(folder / "libmotor.a"), "-lm", *wrap], folder)
+    out = sh([str(exe)], folder)
+    assert "allocations in initialize: 1" in out
+    assert "allocations during 100 closed-loop steps: 0" in out
+    assert "failed solves: 0" in out
+
+
+@pytest.mark.parametrize("name", ["motor", "cart_pendulum_mpc", "obstacle"])
+def test_clean_under_address_and_undefined_behaviour_sanitizers(name: str,
+                                                                folders: dict[str, Path],
+                                                                tmp_path: Path) -> None:
+    folder = folders[name]
+    exe = tmp_path / "loop_sanitized"
+    flags = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
+    # CasADi's functions get the standard only (their unused arguments are not ours to fix)
+    sh(["cc", "-std=c99", *flags, "-c", "-o", str(tmp_path / "generated.o"),
+        str(folder / f"{name}_casadi.c")], folder)
+    sh(["cc", *STRICT, *flags, f"-DPREFIX={name}", f'-DHEADER="{name}.h"', f"-I{folder}", "-o",
+        str(exe), str(C_TESTS / "run_loop.c"), str(folder / f"{name}.c"),
+        str(tmp_path / "generated.o"), "-lm"], folder)
+    result = subprocess.run([str(exe), "20"], cwd=folder, capture_output=True, text=True,
+                            timeout=600, env={"ASAN_OPTIONS": "detect_leaks=1"})
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "runtime error" not in result.stderr and "Sanitizer" not in result.stderr
+    assert set(parse_loop(result.stdout)["status"]) == {0}
+
+
+def test_c_api_contract(folders: dict[str, Path]) -> None:
+    folder = folders["motor"]
+    exe = folder / "api_checks"
+    sh(["cc", *STRICT, "-O2", f"-I{folder}", "-o", str(exe), str(C_TESTS / "api_checks.c"),
+        str(folder / "libmotor.a"), "-lm"], folder)
+    result = subprocess.run([str(exe)], cwd=folder, capture_output=True, text=True, timeout=60)
+    assert "FAIL" not in result.stdout, result.stdout
+    assert result.returncode == 0 and "0 failures" in result.stdout
+
+
+def test_own_c_compiles_strictly_and_as_cpp(folders: dict[str, Path]) -> None:
+    if shutil.which("c++") is None:
+        pytest.skip("no C++ compiler")
+    folder = folders["obstacle"]
+    for source in ("obstacle.c", "hello_world_obstacle.c"):
+        sh(["cc", *STRICT, "-O2", "-fsyntax-only", source], folder)
+        sh(["c++", "-x", "c++", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fsyntax-only",
+            source], folder)
+
+
+def test_generated_code_does_not_grow_with_the_horizon(tmp_path: Path) -> None:
+    """Per-stage functions, generated once: N 200 has the C of N 20, and its memory grows
+    linearly."""
+    sizes, memory = {}, {}
+    for N in (20, 200):
+        report = build(nlp_for("motor", N=N), tmp_path / f"motor{N}", "motor.yaml",
+                       compile_and_run=True, smoke=False)
+        sizes[N] = (report.directory / "motor_casadi.c").stat().st_size
+        memory[N] = report.static_memory
+    assert abs(sizes[200] - sizes[20]) < 0.001 * sizes[20]  # h = T/N's digits only
+    assert memory[200] < 11 * memory[20]
+
+
+def test_solve_command_runs_the_compiled_c(tmp_path: Path) -> None:
+    result = run_cli("solve", "problems/obstacle.yaml", "--json")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["solver"] == "impactc_sqp" and data["status"] == "solved"
