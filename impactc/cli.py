@@ -199,6 +199,8 @@ def build(file: str, output: str | None, no_compile: bool, allow_existing: bool,
 def _disturbance(text: str | None, nu: int) -> Any:
     if text is None:
         return None
+    import math
+
     import numpy as np
     values, sep, at = text.partition("@")
     try:
@@ -207,6 +209,9 @@ def _disturbance(text: str | None, nu: int) -> Any:
     except ValueError:
         raise click.UsageError(f"--disturbance takes VALUE[,VALUE...][@TIME], got '{text}'") \
             from None
+    if not (np.all(np.isfinite(vector)) and math.isfinite(start)):
+        raise click.UsageError(f"--disturbance: the values and the time must be finite, got "
+                               f"'{text}'")
     if vector.size not in (1, nu):
         raise click.UsageError(f"--disturbance needs 1 or {nu} values, got {vector.size}")
     return np.resize(vector, nu), start

@@ -73,6 +73,6 @@ def simulate(nlp: Nlp, steps: int, plant_file: str | None, schedule_file: str | 
     dt = nlp.problem.sample_time
     plant = closed_loop.file_plant(plant_file, nlp, dt) if plant_file else \
         closed_loop.model_plant(nlp, dt)
-    events = closed_loop.load_schedule(schedule_file) if schedule_file else []
+    events = closed_loop.load_schedule(schedule_file, nlp.problem) if schedule_file else []
     return closed_loop.simulate(nlp, steps, controller, plant, p, events, disturbance,
                                 progress=progress)

@@ -20,6 +20,7 @@ def run_cli(*args: str, cwd: Path | None = None,
     """Run `python -m impactc ARGS` as a user would, capturing its output."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     env.pop("IMPACTC_DEBUG", None)
+    env.pop("IMPACTC_NO_LIMITS", None)
     return subprocess.run([sys.executable, "-m", "impactc", *args], capture_output=True,
                           text=True, cwd=cwd or ROOT, env=env, timeout=timeout)
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import ast
 import math
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -15,6 +16,10 @@ from typing import Any
 import casadi as ca
 
 from impactc.diagnostics import did_you_mean
+
+
+# the longest expression impactc reads (a bound on the work of one string: 10,000 terms fit)
+MAX_EXPRESSION_LENGTH = 1_000_000
 
 
 class ExprError(Exception):
@@ -121,8 +126,16 @@ class _Parser:
         return found if found >= 0 else self.offset(node)
 
     def parse(self) -> ast.expr:
+        if len(self.text) > MAX_EXPRESSION_LENGTH:
+            raise ExprError(0, f"the expression is {len(self.text):,d} characters long; the "
+                            f"most impactc reads is {MAX_EXPRESSION_LENGTH:,d}")
+        limit = sys.getrecursionlimit()
         try:
+            # Python builds the tree of a long sum recursively: room for 10,000s of terms
+            sys.setrecursionlimit(max(limit, 100_000))
             tree = ast.parse("(" + self.text + "\n)", mode="eval")
+        except RecursionError:
+            raise ExprError(0, "the expression is nested too deeply to read") from None
         except SyntaxError as err:
             offset = max((err.offset or 1) - 2, 0)
             if err.lineno and err.lineno > len(self._line_starts):
@@ -132,6 +145,8 @@ class _Parser:
                     max((err.offset or 1) - 1, 0)
             raise ExprError(min(offset, len(self.text)),
                             f"the expression does not parse: {err.msg}") from None
+        finally:
+            sys.setrecursionlimit(limit)
         self.check(tree.body)
         return tree.body
 
@@ -250,7 +265,19 @@ class _Parser:
         raise ExprError(self.offset(node), "this construct is not allowed in an expression")
 
     def _binop(self, node: ast.BinOp) -> Any:
-        left, right = self.build(node.left), self.build(node.right)
+        # a left-deep chain (a + b - c + ...) is folded in a loop, not by recursion: a sum of
+        # 10,000 terms is as good as one of ten
+        spine = []
+        leftmost: ast.expr = node
+        while isinstance(leftmost, ast.BinOp) and type(leftmost.op) in _BINOPS:
+            spine.append(leftmost)
+            leftmost = leftmost.left
+        value = self.build(leftmost)
+        for step in reversed(spine):
+            value = self._apply(step, value, self.build(step.right))
+        return value
+
+    def _apply(self, node: ast.BinOp, left: Any, right: Any) -> Any:
         symbol, op = _BINOPS[type(node.op)]
         at = self.operator_offset(node, symbol)
         if symbol == "@":
@@ -260,7 +287,17 @@ class _Parser:
         elif symbol != "**" and not _broadcastable(left, right):
             raise ExprError(at, f"shape mismatch in '{symbol}': "
                             f"{_shape_text(left)} and {_shape_text(right)}")
-        return op(left, right)
+        if symbol == "/" and _has_zero_constant(right):
+            raise ExprError(at, "division by zero (the divisor is the constant 0)")
+        try:
+            result = op(left, right)
+        except ZeroDivisionError:
+            raise ExprError(at, "division by zero in a constant") from None
+        except OverflowError:
+            raise ExprError(at, "a constant overflows (it is beyond 1.8e308)") from None
+        if isinstance(result, float) and result != result:
+            raise ExprError(at, "this constant is not a number (NaN)")
+        return result
 
     def _call(self, node: ast.Call) -> Any:
         assert isinstance(node.func, ast.Name)
@@ -297,6 +334,16 @@ class _Parser:
                 and not isinstance(inner.value, bool):
             return -inner.value if negative else inner.value
         raise ExprError(self.offset(node), "an index must be a whole number")
+
+
+def _has_zero_constant(value: Any) -> bool:
+    if isinstance(value, (int, float)):
+        return value == 0
+    if isinstance(value, ca.DM):
+        return bool((value == 0).nnz() and any(v == 0 for v in value.full().ravel()))
+    if isinstance(value, (ca.SX, ca.MX)) and value.is_constant():
+        return any(v == 0 for v in ca.DM(value).full().ravel())
+    return False
 
 
 def _broadcastable(a: Any, b: Any) -> bool:

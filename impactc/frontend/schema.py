@@ -32,12 +32,28 @@ def schema() -> dict[str, Any]:
     return json.loads(schema_text())
 
 
+def _is_integer(_: Any, value: Any) -> bool:
+    # JSON Schema counts 50.0 as an integer; a count written 50.0 is a mistake here
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(_: Any, value: Any) -> bool:
+    # YAML's .nan is a float; no field of the format means "not a number"
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and value == value
+
+
+_STRICT_TYPES = jsonschema.Draft202012Validator.TYPE_CHECKER.redefine_many(
+    {"integer": _is_integer, "number": _is_number})
+_Validator = jsonschema.validators.extend(jsonschema.Draft202012Validator,
+                                          type_checker=_STRICT_TYPES)
+
+
 @functools.cache
 def _validator(definition: str | None) -> jsonschema.protocols.Validator:
     root = schema()
     if definition is not None:
         root = {"$defs": root["$defs"], "$ref": f"#/$defs/{definition}"}
-    return jsonschema.Draft202012Validator(root)
+    return _Validator(root)
 
 
 def check_against_schema(source: Source, data: Any, prefix: JsonPath = (),
@@ -61,8 +77,24 @@ def _most_specific(error: ValidationError) -> ValidationError:
     return error
 
 
+def _nan_in(value: Any, path: JsonPath = ()) -> JsonPath | None:
+    """Where a NaN sits inside ``value`` (which the schema then refuses as no number)."""
+    if isinstance(value, float) and value != value:
+        return path
+    items = value.items() if isinstance(value, dict) else \
+        enumerate(value) if isinstance(value, list) else ()
+    for key, item in items:
+        found = _nan_in(item, path + (key,))
+        if found is not None:
+            return found
+    return None
+
+
 def _to_diagnostic(source: Source, prefix: JsonPath, error: ValidationError) -> Diagnostic:
     path = prefix + tuple(error.absolute_path)
+    nan = _nan_in(error.instance)
+    if nan is not None:
+        return Diagnostic(source.pos(path + nan), "this value must be finite, not .nan")
     message = _message(error)
     if error.validator == "additionalProperties":
         unknown = _unknown_keys(error)
@@ -97,6 +129,8 @@ def _describe(value: Any) -> str:
         return "a list"
     if value is None:
         return "nothing"
+    if isinstance(value, str) and len(value) > 40:
+        return repr(value[:37] + "...")  # a message quotes a value, never a whole file
     return repr(value)
 
 

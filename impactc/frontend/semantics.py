@@ -22,6 +22,8 @@ from impactc.frontend.expressions import (
     parse_relation,
     shape_of,
 )
+from impactc.frontend import limits
+from impactc.frontend.identifiers import identifier_problem
 from impactc.frontend.model import build_model, declared_names, model_parameters
 from impactc.frontend.problem import (
     Constraint,
@@ -38,10 +40,6 @@ from impactc.frontend.source import JsonPath, ModelSource, Source
 from impactc.frontend.validation import ValidatedInput
 from impactc.registries import DEFAULT_QPSOL, DEFAULT_TARGETS, QPSOLS, SOLVERS
 
-C_KEYWORDS = frozenset(
-    "auto break case char const continue default do double else enum extern float for goto if "
-    "inline int long register restrict return short signed sizeof static struct switch typedef "
-    "union unsigned void volatile while _Bool _Complex _Imaginary".split())
 BUILTINS = {"x": "the stacked differential states", "u": "the stacked controls",
             "z": "the stacked algebraic states", "t": "time", "T": "the horizon length"}
 
@@ -92,8 +90,9 @@ def _symbolic(validated: ValidatedInput) -> Any:
 
 
 def _check_name(src: Source, name: str, errors: Collector) -> None:
-    if name in C_KEYWORDS:
-        errors.error(src.pos(("name",)), f"'{name}' is a C keyword and cannot prefix C symbols")
+    problem = identifier_problem(name, prefix=True)
+    if problem:
+        errors.error(src.pos(("name",)), problem)
 
 
 def _check_unique_names(src: Source, data: dict, where: ModelSource,
@@ -113,7 +112,10 @@ def _check_unique_names(src: Source, data: dict, where: ModelSource,
 
 
 def _claim(name: str, kind: str, position: Any, seen: dict[str, str], errors: Collector) -> None:
-    if name in seen:
+    problem = identifier_problem(name)
+    if problem:
+        errors.error(position, problem)
+    elif name in seen:
         errors.error(position, f"the name '{name}' is used twice: for a {seen[name]} and for a "
                      f"{kind} (names are unique across states, controls, outputs, constants "
                      "and parameters)")
@@ -148,6 +150,12 @@ def _parameters(src: Source, data: dict, validated: ValidatedInput, symbolic: An
     for name, spec in (data.get("parameters") or {}).items():
         shape = _shape(spec.get("shape", 1))
         grid = spec.get("grid", "")
+        entries = shape[0] * shape[1] * (N + 1 if grid else 1)
+        if limits.over(entries, limits.MAX_PARAMETER_ENTRIES):
+            errors.error(src.pos(("parameters", name, "shape")), f"the parameter '{name}' has "
+                         f"{entries:,d} numbers; impactc's limit is "
+                         f"{limits.MAX_PARAMETER_ENTRIES:,d} ({limits.LIFT})")
+            continue
         values = _parameter_values(src, ("parameters", name, "value"), spec["value"], shape,
                                    {"": 1, "control": N, "control+": N + 1}[grid], grid, errors)
         result.append(Parameter(name, shape, values, grid, symbolic.sym(name, *shape),
@@ -299,9 +307,65 @@ def _constraints(src: Source, data: dict, scope: dict[str, Any], model: Model,
             errors.warning(src.key_pos(("constraints", i, key)),
                            f"'{key}' only applies to path constraints; ignored at "
                            f"{spec['at']}")
-        result += [Constraint(expr=e, lower=lo, upper=hi, equality=eq, **common)
-                   for e, lo, hi, eq in _normalize(relation, decision)]
+        for e, lo, hi, eq in _normalize(relation, decision):
+            if _check_satisfiable(e, lo, hi, src.pos(path), errors):
+                result.append(Constraint(expr=e, lower=lo, upper=hi, equality=eq, **common))
+    _check_bounds_agree(result, errors)
     return tuple(result)
+
+
+def _constant(value: Any) -> np.ndarray | None:
+    """The numbers of a constant expression (no symbol in it), else None."""
+    if isinstance(value, ca.DM):
+        return value.full().ravel()
+    if isinstance(value, (ca.SX, ca.MX)) and value.is_constant():
+        return ca.DM(value).full().ravel()
+    return None
+
+
+def _check_satisfiable(expr: Any, lower: Any, upper: Any, position: Any,
+                       errors: Collector) -> bool:
+    """A constraint whose constant bounds cross, or whose constant value misses them, can never
+    hold: found here, before any solver is started."""
+    lo, hi = _constant(lower), _constant(upper)
+    if lo is None or hi is None:
+        return True
+    crossed = [i for i in range(len(lo)) if lo[i] > hi[i]]
+    if crossed:
+        i = crossed[0]
+        errors.error(position, f"this constraint can never hold: its lower bound {lo[i]:g} is "
+                     f"above its upper bound {hi[i]:g}")
+        return False
+    value = _constant(expr)
+    if value is not None and any(not lo[i] <= value[i] <= hi[i] for i in range(len(value))):
+        errors.error(position, "this constraint can never hold: its expression is the constant "
+                     f"{value[0]:g}, outside [{lo[0]:g}, {hi[0]:g}]" if len(value) == 1 else
+                     "this constraint can never hold: a constant entry is outside its bounds")
+        return False
+    return True
+
+
+def _check_bounds_agree(constraints: list[Constraint], errors: Collector) -> None:
+    """Constant bounds on the same variable at the same place must leave room: x == 1 and
+    x == 2 at t0, or u >= 3 with u <= 2, can never hold together."""
+    known: dict[tuple[str, str, bool, bool], tuple[float, float, Any]] = {}
+    for c in constraints:
+        lo, hi = _constant(c.lower), _constant(c.upper)
+        if lo is None or hi is None or not isinstance(c.expr, ca.SX):
+            continue
+        for i in range(c.expr.numel()):
+            entry = c.expr[i]
+            if not entry.is_symbolic():
+                continue
+            key = (str(entry), c.at, c.include_first, c.include_last)
+            low, high, first = known.get(key, (-math.inf, math.inf, c.position))
+            low, high = max(low, lo[i]), min(high, hi[i])
+            if low > high:
+                errors.error(c.position, f"this constraint contradicts the one at line "
+                             f"{first.line}: together they bound {entry} to [{low:g}, {high:g}]"
+                             ", which is empty")
+                break
+            known[key] = (low, high, first)
 
 
 def _is_bound(value: Any, decision: list[Any]) -> bool:
@@ -362,7 +426,13 @@ def _method(src: Source, data: dict, model_data: dict, errors: Collector) -> Met
     if kind == "direct_collocation" and "integrator" in spec:
         errors.warning(src.key_pos(("method", "integrator")),
                        "direct_collocation has no integrator; 'integrator' is ignored")
-    return Method(type=kind, N=spec["N"], integrator=integrator, steps=spec.get("steps", 1),
+    N, steps = spec["N"], spec.get("steps", 1)
+    for key, value, limit in (("N", N, limits.MAX_INTERVALS),
+                              ("steps", steps, limits.MAX_STEPS)):
+        if limits.over(value, limit):
+            errors.error(src.pos(("method", key)), f"{key} = {value:,d} is above impactc's limit "
+                         f"of {limit:,d} ({limits.LIFT})")
+    return Method(type=kind, N=N, integrator=integrator, steps=steps,
                   degree=spec.get("degree", 3), scheme=spec.get("scheme", "radau"))
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ import yaml
 
 from impactc.diagnostics import Diagnostic, Position
 from impactc.errors import ProblemError
+from impactc.frontend import limits
 
 JsonPath = tuple[str | int, ...]
 
@@ -91,14 +93,53 @@ class Source:
 def load_source(path: str | Path, display_name: str | None = None) -> Source:
     """Read and convert a YAML file; raise ProblemError with positions on any failure."""
     name = display_name or str(path)
+    return load_text(_read(Path(path), name), name)
+
+
+def _read(path: Path, name: str) -> str:
+    """The file's text: a regular file under the size limit (a FIFO or /dev/zero would hang
+    or fill the memory); an error names the file, never quotes it."""
+    def refuse(message: str) -> ProblemError:
+        return ProblemError([Diagnostic(Position(name, 1, 1), message)])
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise ProblemError([Diagnostic(Position(name, 1, 1), f"cannot read file: {err}")]) from None
-    return load_text(text, name)
+        info = path.stat()
+    except OSError as err:
+        raise refuse(f"cannot read file: {err.strerror or err}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise refuse("not a regular file (impactc reads problem and model files only)")
+    if limits.over(info.st_size, limits.MAX_FILE_BYTES):
+        raise refuse(f"the file is {info.st_size:,d} bytes; the most impactc reads is "
+                     f"{limits.MAX_FILE_BYTES:,d} ({limits.LIFT})")
+    try:
+        with path.open("rb") as handle:
+            data = handle.read(limits.MAX_FILE_BYTES + 1 if not limits.lifted() else -1)
+        return data.decode("utf-8")
+    except OSError as err:
+        raise refuse(f"cannot read file: {err.strerror or err}") from None
+    except UnicodeDecodeError:
+        raise refuse("the file is not UTF-8 text") from None
+
+
+def _refuse_aliases(text: str, name: str) -> None:
+    """YAML anchors and aliases are refused: a few lines of them expand to gigabytes."""
+    errors = []
+    try:
+        for event in yaml.parse(text, Loader=_CoreLoader):
+            if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
+                mark = event.start_mark
+                errors.append(Diagnostic(Position(name, mark.line + 1, mark.column + 1),
+                                         "YAML anchors and aliases ('&name', '*name') are not "
+                                         "supported: write the value out"))
+                if len(errors) >= 10:
+                    break
+    except yaml.YAMLError:
+        return  # compose reports it, with its position
+    if errors:
+        raise ProblemError(errors)
 
 
 def load_text(text: str, name: str) -> Source:
+    _refuse_aliases(text, name)
     try:
         root = yaml.compose(text, Loader=_CoreLoader)
     except yaml.MarkedYAMLError as err:

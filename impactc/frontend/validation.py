@@ -11,6 +11,10 @@ from impactc.frontend.schema import check_against_schema
 from impactc.frontend.source import ModelSource, Source, load_source
 
 
+# the keys of a model file: one of them is there, or the file is not a model at all
+MODEL_KEYS = frozenset({"differential_states", "algebraic_states", "controls", "equations"})
+
+
 @dataclass(frozen=True)
 class ValidatedInput:
     source: Source
@@ -28,13 +32,19 @@ def validate(source: Source) -> ValidatedInput:
         return ValidatedInput(source, model, ModelSource(source, ("model",)))
     model_path = source.directory / model["file"]
     shown = str(Path(source.file).parent / model["file"])
-    try:
-        model_source = load_source(model_path, display_name=shown)
-    except ProblemError:
-        if not model_path.is_file():
-            raise ProblemError([Diagnostic(source.pos(("model", "file")),
-                                           f"model file not found: {model['file']}")]) from None
-        raise
+    here = source.pos(("model", "file"))
+    if not model_path.exists():
+        raise ProblemError([Diagnostic(here, f"model file not found: {model['file']}")])
+    if model_path.suffix.lower() not in (".yaml", ".yml"):
+        # only YAML files are read as models: a path to anything else (a key, /etc/passwd)
+        # must not have its content quoted into an error, and a CI log
+        raise ProblemError([Diagnostic(here, f"the model file {model['file']} is not a .yaml "
+                                       "file (an IMPACT model file is YAML)")])
+    model_source = load_source(model_path, display_name=shown)
+    if not isinstance(model_source.data, dict) or not MODEL_KEYS & set(model_source.data):
+        raise ProblemError([Diagnostic(here, f"the model file {model['file']} is not an IMPACT "
+                                       "model (a YAML mapping with differential_states and "
+                                       "equations)")])
     errors.extend(check_against_schema(model_source, model_source.data, definition="model"))
     errors.raise_if_errors()
     return ValidatedInput(source, model_source.data, ModelSource(model_source, ()))

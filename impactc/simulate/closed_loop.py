@@ -11,6 +11,7 @@ Parameters follow a schedule; an input disturbance can be added to the plant's i
 from __future__ import annotations
 
 import importlib.util
+import math
 import statistics
 import sys
 from collections.abc import Callable
@@ -21,7 +22,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from impactc.diagnostics import Diagnostic, Position
+from impactc.diagnostics import Diagnostic, Position, did_you_mean
 from impactc.errors import Collector, ProblemError
 from impactc.export.render import class_name
 from impactc.frontend.external_models import symbolic_type
@@ -59,8 +60,9 @@ class SimulationResult:
                 + (f" (first at step {self.failed_steps[0]})" if self.failed_steps else ""))
 
 
-def load_schedule(path: str) -> list[Event]:
-    """schedule: [{t: 1.0, set: {x_s: [-3, 0]}}, ...], from that time on."""
+def load_schedule(path: str, problem: Any) -> list[Event]:
+    """schedule: [{t: 1.0, set: {x_s: [-3, 0]}}, ...], from that time on; every name a
+    parameter of the problem, every value finite and of its shape."""
     source = load_source(path)
     data = source.data
     events = data.get("schedule") if isinstance(data, dict) else None
@@ -74,10 +76,37 @@ def load_schedule(path: str) -> list[Event]:
             problems.append(Diagnostic(source.pos(("schedule", i)),
                                        "each event is {t: time, set: {parameter: value}}"))
             continue
+        if not math.isfinite(event["t"]):
+            problems.append(Diagnostic(source.pos(("schedule", i, "t")),
+                                       "the time of an event must be finite"))
+            continue
+        for name, value in event["set"].items():
+            where = ("schedule", i, "set", name)
+            problem_text = _scheduled_value_problem(problem, name, value)
+            if problem_text:
+                problems.append(Diagnostic(source.key_pos(where) if "unknown" in problem_text
+                                           else source.pos(where), problem_text))
         result.append(Event(float(event["t"]), dict(event["set"])))
     if problems:
         raise ProblemError(problems)
     return sorted(result, key=lambda e: e.t)
+
+
+def _scheduled_value_problem(problem: Any, name: str, value: Any) -> str | None:
+    known = [p.name for p in problem.parameters]
+    if name not in known:
+        return f"unknown parameter '{name}'{did_you_mean(name, known)}; parameters: " \
+               f"{', '.join(known) or 'none'}"
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return f"the value of '{name}' must be a number or a list of numbers"
+    size = int(np.prod(problem.parameter(name).shape))
+    if array.size != size:
+        return f"'{name}' takes {size} number{'s' if size > 1 else ''}, got {array.size}"
+    if not np.all(np.isfinite(array)):
+        return f"the value of '{name}' must be finite"
+    return None
 
 
 # a plant: (x, u, p, T) -> the state one sample time later (T: the controller's horizon)

@@ -1,4 +1,4 @@
-# expect: 24:3: YAML merge keys ('<<') are not supported
+# expect: 22:11: YAML anchors and aliases
 impactc: 1
 name: motor
 model:

@@ -1,4 +1,4 @@
-# expect: 20:29: must be finite
+# expect: 20:33: must be finite
 impactc: 1
 name: motor
 model:
