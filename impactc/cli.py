@@ -189,6 +189,8 @@ def build(file: str, output: str | None, no_compile: bool, allow_existing: bool,
     report = export(nlp, target, Path(file).name, not no_compile, allow_existing)
     if report.note:
         click.echo(f"impactc: note: {report.note}", err=True)
+    if report.loop_note:
+        click.echo(f"impactc: note: {report.loop_note}", err=True)
     click.echo(report.summary())
     for language, text in report.hello_world.items():
         click.echo(f"hello world ({language}):")

@@ -276,3 +276,17 @@ def test_registry_codegen_flags_are_what_casadi_generates(tmp_path: Path) -> Non
         compiled = subprocess.run(["cc", "-std=c99", "-c", f"{name}.c", "-o", f"{name}.o"],
                                   cwd=tmp_path, capture_output=True, text=True)
         assert (compiled.returncode == 0) == info.codegen, (name, compiled.stderr[:300])
+
+
+def test_smoke_run_judges_the_library_not_the_loop(tmp_path: Path) -> None:
+    """The race car's qrqp export solves its first step and fails at step 2 of the hello
+    world's loop: the build succeeds and says so. min_time has no x_current: one solve."""
+    result = run_cli("build", "problems/race_car.yaml", "--solver", "sqpmethod", "--qpsol",
+                     "qrqp", "-o", str(tmp_path / "race_car"))
+    assert result.returncode == 0, result.stderr
+    assert "closed loop did not solve step 2" in result.stderr
+    assert "step  0: status 0" in result.stdout
+    once = run_cli("build", "problems/min_time.yaml", "--solver", "sqpmethod", "-o",
+                   str(tmp_path / "min_time"))
+    assert once.returncode == 0, once.stderr
+    assert "step  0: status 0" in once.stdout and "step  1:" not in once.stdout

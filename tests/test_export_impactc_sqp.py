@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -169,3 +170,32 @@ def test_solve_command_runs_the_compiled_c(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
     assert data["solver"] == "impactc_sqp" and data["status"] == "solved"
+
+
+def test_bindings_refuse_what_would_misread_memory(folders: dict[str, Path]) -> None:
+    """Short arrays, a stage beyond C's int, a NUL inside a name: errors, not reads."""
+    folder = folders["motor"]
+    script = (
+        "import sys; sys.path.insert(0, sys.argv[1])\n"
+        "from motor import Motor\n"
+        "m = Motor()\n"
+        "for call in (lambda: m.simulate([0.0], [1.0]), lambda: m.simulate([0, 0], []),\n"
+        "             lambda: m.get('u_opt', stage=2**40), lambda: m.get('u_opt', stage=51),\n"
+        "             lambda: m.get('u_opt', stage=True), lambda: m.set('x_current\\0x', [0, 0]),\n"
+        "             lambda: m.set('x_current', [0, 0, 0])):\n"
+        "    try:\n"
+        "        call()\n"
+        "        print('accepted')\n"
+        "    except ValueError as err:\n"
+        "        print('refused', err)\n")
+    out = sh([sys.executable, "-c", script, str(folder)], folder)
+    assert out.count("refused") == 7 and "accepted" not in out, out
+
+
+def test_compiled_folder_of_another_problem_is_refused(folders: dict[str, Path]) -> None:
+    result = run_cli("simulate", "problems/motor.yaml", "--N", "20", "--steps", "2",
+                     "--compiled", str(folders["motor"]))
+    assert result.returncode == 2 and "built from another problem" in result.stderr
+    ok = run_cli("simulate", "problems/motor.yaml", "--solver", "impactc_sqp", "--steps", "2",
+                 "--compiled", str(folders["motor"]))
+    assert ok.returncode == 0, ok.stderr

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from impactc.errors import EnvironmentProblem, SolverFailure, UsageError
+from impactc.errors import BuildError, EnvironmentProblem, SolverFailure, UsageError
 from impactc.export import codegen, toolchain
 from impactc.export.backends import Backend, backend_for
 from impactc.export.render import manifest, render_targets, view
@@ -35,6 +36,7 @@ class BuildReport:
     hello_world: dict[str, str] = field(default_factory=dict)
     note: str = ""  # why the exported solver is not the one the problem file names
     not_solved: str = ""  # a smoke run's output where the exported solver did not solve
+    loop_note: str = ""  # a later step of the hello world's closed loop that did not solve
     solver: str = ""
 
     def summary(self) -> str:
@@ -154,6 +156,7 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
                     report.not_solved = report.not_solved or str(failure)
                     continue
                 report.hello_world[language] = output_text
+        _compare_hello_worlds(report)
         report.static_memory = toolchain.sizeof_struct(directory, nlp.problem.name)
     # what the folder's Makefile makes is ours too, even when the user ran make later
     products = toolchain.make_products(nlp.problem.name, directory)
@@ -163,6 +166,35 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
     report.files = {p.name: p.stat().st_size for p in sorted(directory.iterdir())
                     if p.is_file() and p.suffix != ".o"}
     return report
+
+
+_STEP = re.compile(r"step\s+(\d+): status (-?\d+), .*objective (\S+),")
+
+
+def _steps(output: str) -> list[tuple[int, int, float]]:
+    """(step, status, objective) of each line a hello world printed"""
+    return [(int(m[1]), int(m[2]), float(m[3])) for m in map(_STEP.search, output.splitlines())
+            if m]
+
+
+def _compare_hello_worlds(report: BuildReport) -> None:
+    """The smoke run's verdict on the library: the first solve succeeded, the same in C as
+    through the Python bindings. A later step of the demo's closed loop that fails is the
+    MPC's matter, reported as a note."""
+    runs = {language: _steps(text) for language, text in report.hello_world.items()}
+    firsts = {language: steps[0] for language, steps in runs.items() if steps}
+    if len(firsts) == 2:
+        (_, a), (_, b) = firsts.items()
+        if abs(a[2] - b[2]) > 1e-5 * (1 + abs(a[2])):
+            raise BuildError(["hello worlds"], 1, f"the first solve differs between C and "
+                             f"Python: objective {a[2]} against {b[2]}")
+    for steps in runs.values():
+        failed = [(k, status) for k, status, _ in steps if status not in (0, 7)]
+        if failed:
+            k, status = failed[0]
+            report.loop_note = (f"the hello world's closed loop did not solve step {k} "
+                                f"(status {status}); its first solve did, so the library works")
+            break
 
 
 # the steps a target runs once the folder is compiled: (folder, name) -> (label, output)

@@ -14,8 +14,9 @@ from pathlib import Path
 
 from impactc.errors import BuildError, EnvironmentProblem, SolverFailure
 
-# a hello world's exit code when the solver ran and did not succeed (1: the API refused a call)
-HELLO_NOT_SOLVED = 2
+# a hello world's exit codes: its first solve did not succeed; a later step of its closed loop
+# did not (the library works; the MPC's loop is another matter); 1: the API refused a call
+HELLO_NOT_SOLVED, HELLO_LOOP_FAILED = 2, 3
 
 
 def run(command: list[str], cwd: Path, timeout: float = 1200,
@@ -58,6 +59,8 @@ def _smoke(command: list[str], directory: Path) -> str:
     except BuildError as err:
         if err.returncode == HELLO_NOT_SOLVED:
             raise SolverFailure(err.output) from None
+        if err.returncode == HELLO_LOOP_FAILED:
+            return err.output  # reported with its statuses, step by step
         raise
 
 

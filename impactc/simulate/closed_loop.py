@@ -11,6 +11,7 @@ Parameters follow a schedule; an input disturbance can be added to the plant's i
 from __future__ import annotations
 
 import importlib.util
+import json
 import math
 import statistics
 import sys
@@ -23,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from impactc.diagnostics import Diagnostic, Position, did_you_mean
-from impactc.errors import Collector, ProblemError
+from impactc.errors import Collector, ProblemError, UsageError
 from impactc.export.render import class_name
 from impactc.frontend.external_models import symbolic_type
 from impactc.frontend.model import build_model
@@ -246,6 +247,23 @@ class CasadiController:
         return self.last.T if self.last is not None else self.nlp.problem.nominal_T
 
 
+def _check_built_from(directory: Path, nlp: Nlp) -> None:
+    """The folder must be this problem's build: the same file (its hash) and the same sizes,
+    or the controller would run another problem's C against this one's parameters."""
+    try:
+        manifest = json.loads((directory / "manifest.json").read_text())
+    except (OSError, ValueError):
+        raise UsageError(f"--compiled: {directory} has no readable manifest.json; it was not "
+                         "written by impactc build") from None
+    dims = manifest.get("dimensions", {})
+    ours = {"N": nlp.N, "nx": nlp.problem.model.nx, "nu": nlp.problem.model.nu}
+    if manifest.get("source_sha256") != nlp.problem.source_hash or \
+            any(dims.get(k) != v for k, v in ours.items()):
+        raise UsageError(f"--compiled: {directory} was built from another problem, or from "
+                         "another version of this one (its manifest's hash or sizes differ); "
+                         "rebuild it with impactc build")
+
+
 class CompiledController:
     """The MPC through an exported folder's Python bindings."""
 
@@ -256,6 +274,7 @@ class CompiledController:
             raise ProblemError([Diagnostic(Position(str(directory), 1, 1),
                                            f"no Python bindings {name}.py in this folder "
                                            "(impactc build writes them)")])
+        _check_built_from(directory, nlp)
         spec = importlib.util.spec_from_file_location(f"impactc_compiled_{name}", module_path)
         assert spec is not None and spec.loader is not None
         module = importlib.util.module_from_spec(spec)

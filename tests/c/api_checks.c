@@ -123,6 +123,26 @@ int main(void) {
   motor_coldstart(m);
   CHECK("solve with caller's work", motor_solve(m) == IMPACT_SUCCESS);
   CHECK("print_problem", motor_print_problem(m) == 0);
+
+  /* recovery: after a refused and an absurd measurement, the next valid solve is a fresh
+   * controller's (the motor's problem is a convex QP: one optimum) */
+  {
+    double absurd[2] = {1e300, 0}, infinite[2] = {INFINITY, 0}, good[2] = {0.3, 0.1};
+    double u_fresh = 0, u_after = 1;
+    impact_struct* fresh = impact_initialize(sink, NULL);
+    motor_set(fresh, "x_current", IMPACT_ALL, 0, good, IMPACT_FULL);
+    CHECK("a fresh controller solves", motor_solve(fresh) == IMPACT_SUCCESS);
+    motor_get(fresh, "u_opt", IMPACT_ALL, 0, &u_fresh, IMPACT_FULL);
+    CHECK("set refuses an infinite state",
+          motor_set(m, "x_current", IMPACT_ALL, 0, infinite, IMPACT_FULL) != 0);
+    motor_set(m, "x_current", IMPACT_ALL, 0, absurd, IMPACT_FULL);
+    CHECK("an absurd state does not pass for solved", motor_solve(m) != IMPACT_SUCCESS);
+    motor_set(m, "x_current", IMPACT_ALL, 0, good, IMPACT_FULL);
+    CHECK("the next valid solve succeeds", motor_solve(m) == IMPACT_SUCCESS);
+    motor_get(m, "u_opt", IMPACT_ALL, 0, &u_after, IMPACT_FULL);
+    CHECK("and equals a fresh controller's", fabs(u_after - u_fresh) < 1e-8);
+    impact_destroy(fresh);
+  }
   impact_destroy(m);
   printf("%d failures\n", failures);
   return failures;
