@@ -5,7 +5,7 @@ PY      := $(VENV)/bin/python
 IMPACTC := $(VENV)/bin/impactc
 STAMP   := $(VENV)/.installed
 
-.PHONY: install test test-fast demo lint bench offset-free clean
+.PHONY: install test test-fast demo lint bench offset-free fuzz clean
 
 install: $(STAMP)
 
@@ -28,6 +28,13 @@ demo: install
 # The IMPACT paper's application: offset-free vs plain MPC of the DC motor, with its figure.
 offset-free: install
 	cd examples/motor_offset_free && ../../$(PY) offset_free.py --plot motor_offset_free.png
+
+# Many more mutants of the examples than make test checks, each `impactc check` in its own
+# process under 20 s and 2 GB; a failing one is kept in fuzz-failures/. COUNT=, SEED= to vary.
+COUNT ?= 3000
+SEED ?= 1
+fuzz: install
+	$(PY) tests/fuzz.py $(COUNT) $(SEED)
 
 lint: install
 	$(VENV)/bin/ruff check impactc tests examples benchmarks

@@ -190,5 +190,10 @@ def _build_alg(alg_data: list, algebraic: tuple[Variable, ...], scope: dict[str,
         value = evaluate(text, scope, where, ("equations", "inline", "alg", i), errors)
         if value is None:
             return None
+        if value.numel() != 1:
+            errors.error(where.pos("equations", "inline", "alg", i),
+                         f"an algebraic equation is one scalar residual; this one has "
+                         f"{value.shape[0]}x{value.shape[1]} entries")
+            return None
         values.append(ca.vec(value))
     return ca.vertcat(*values) if values else scope["z"] * 0
