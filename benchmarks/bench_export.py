@@ -48,6 +48,8 @@ def cases() -> list[Case]:
     for problem in ("motor", "cart_pendulum"):
         for N in (25, 50, 100, 200):
             out += [Case(problem, SQP, N), Case(problem, QRQP, N)]
+        if problem == "cart_pendulum":  # the file's N (40), where the targets are set
+            out += [Case(problem, SQP), Case(problem, QRQP)]
         out.append(Case(problem, SQP, None, gn))
     out += [Case("chain", SQP), Case("chain", SQP, None, gn), Case("chain", QRQP, steps=100),
             Case("race_car", SQP, steps=100), Case("race_car", QRQP, steps=4)]

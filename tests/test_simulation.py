@@ -193,3 +193,11 @@ def test_offset_free_figure(tmp_path: Path, offset_free_runs) -> None:
     path = tmp_path / "figure.png"
     offset_free.plot(offset_free_runs, str(path))
     assert path.read_bytes()[:4] == b"\x89PNG" and path.stat().st_size > 20_000
+
+
+def test_the_plot_knows_the_references_the_objective_tracks() -> None:
+    """x - x_ref in the objective: x_ref is drawn; a weight Q of the same size is not."""
+    from impactc.simulate.closed_loop import tracked_references
+    found = {name: [p.name for p in tracked_references(compile_nlp(
+        ROOT / "problems" / f"{name}.yaml").problem)] for name in ("motor", "cart_pendulum")}
+    assert found == {"motor": ["x_s"], "cart_pendulum": ["x_ref"]}

@@ -100,6 +100,9 @@ class Run:
     failed_steps: int
 
 
+ZOOM = 4.5  # seconds at the end of the run shown magnified: the disturbance and after
+
+
 def run(offset_free: bool, duration: float = DURATION) -> Run:
     nlp = compile_nlp(PROBLEM)
     dt = nlp.problem.sample_time
@@ -136,19 +139,28 @@ def run(offset_free: bool, duration: float = DURATION) -> Run:
 
 
 def plot(runs: dict[str, Run], path: str) -> None:
+    """Both loops on the whole run, and a zoom on the last seconds, where the offset (2.9e-2
+    rad, invisible on the ±3 rad scale) and its removal show; the final errors in the legend."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5))
+    fig, (top, zoom, bottom) = plt.subplots(3, 1, figsize=(8, 8),
+                                            gridspec_kw={"height_ratios": [3, 2, 2]})
     first = next(iter(runs.values()))
+    last = first.t >= first.t[-1] - ZOOM
     top.plot(first.t, first.reference, "k--", label="reference")
+    zoom.axhline(0.0, color="k", linestyle="--", label="the reference (no error)")
     for label, r in runs.items():
+        error = f"{label}: final error {r.steady_state_error:.1e} rad"
         top.plot(r.t, r.theta, label=label)
+        zoom.plot(r.t[last], r.theta[last] - r.reference[last], label=error)
         bottom.plot(r.t, r.v, label=label)
     top.set_ylabel("theta [rad]")
+    zoom.set_ylabel("theta - reference [rad]")
+    zoom.set_title(f"the last {ZOOM:g} s, magnified", fontsize="medium")
     bottom.set_ylabel("v [V]")
     bottom.set_xlabel("t [s]")
-    for ax in (top, bottom):
+    for ax in (top, zoom, bottom):
         ax.axvline(DISTURBANCE_FROM, color="grey", linewidth=0.8)
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="small")

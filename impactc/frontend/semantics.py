@@ -437,7 +437,10 @@ def _method(src: Source, data: dict, model_data: dict, errors: Collector) -> Met
 
 
 def _solver(src: Source, data: dict, errors: Collector) -> SolverConfig:
-    spec = data.get("solver") or {"name": "sqpmethod"}
+    # no solver named: impactc's own SQP, the one that is exported (it needs stage states,
+    # which single shooting does not keep)
+    single = (data.get("method") or {}).get("type") == "single_shooting"
+    spec = data.get("solver") or {"name": "sqpmethod" if single else "impactc_sqp"}
     name = spec["name"]
     if name not in SOLVERS:
         errors.error(src.pos(("solver", "name")), f"unknown solver '{name}'"

@@ -358,6 +358,36 @@ def write_csv(nlp: Nlp, result: SimulationResult, path: str) -> None:
     Path(path).write_text(",".join(header) + "\n" + "\n".join(rows) + "\n")
 
 
+def tracked_references(problem: Any) -> list[Any]:
+    """The parameters the objective tracks the states to: of the states' size, not the
+    measured state, and every objective term they are in depends on x and them only through
+    x - reference (shifting both by the same amount changes nothing: checked numerically)."""
+    x = problem.model.x
+    found = []
+    for p in problem.parameters:
+        if p.shape != (problem.model.nx, 1) or p.name == problem.x_current:
+            continue
+        terms = [t.expr for t in problem.objective if ca.depends_on(t.expr, p.symbol)]
+        if terms and all(_depends_through_difference(e, x, p.symbol) for e in terms):
+            found.append(p)
+    return found
+
+
+def _depends_through_difference(expr: Any, x: Any, reference: Any) -> bool:
+    if not ca.depends_on(expr, x):
+        return False
+    symbols = ca.symvar(expr)
+    shift = ca.Function("shift", symbols, [ca.jacobian(expr, x) + ca.jacobian(expr, reference)])
+    scale = ca.Function("scale", symbols, [ca.jacobian(expr, x)])
+    rng = np.random.default_rng(0)
+    for _ in range(3):  # positive values: a weight under sqrt() must stay real
+        point = [rng.uniform(0.5, 1.5, s.shape) for s in symbols]
+        if np.max(np.abs(shift(*point).full())) > \
+                1e-9 * (1 + np.max(np.abs(scale(*point).full()))):
+            return False
+    return True
+
+
 def plot_simulation(nlp: Nlp, result: SimulationResult, path: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -369,12 +399,16 @@ def plot_simulation(nlp: Nlp, result: SimulationResult, path: str) -> None:
     fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(8, 1.9 * panels + 0.6),
                              squeeze=False)
     t = result.t
+    constant = [p for p in tracked_references(nlp.problem) if p.name not in result.references]
     for i, v in enumerate(model.states):
         ax = axes[i, 0]
         ax.plot(t, result.X[i], label=v.name)
         for name, values in result.references.items():
             if values.shape[1] == model.nx:
                 ax.step(t[:-1], values[:, i], where="post", linestyle="--", label=f"{name}[{i}]")
+        for p in constant:
+            ax.axhline(float(np.ravel(p.values[0])[i]), linestyle="--", color="tab:gray",
+                       label=f"{p.name}[{i}]")
         ax.set_ylabel(axis_label(v))
         ax.legend(loc="best", fontsize="small")
         ax.grid(True, alpha=0.3)
