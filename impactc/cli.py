@@ -81,17 +81,30 @@ def schema() -> None:
 
 @main.command()
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (for CI).")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (--format json).")
+@click.option("--format", "output_format", type=click.Choice(["text", "json", "github", "sarif"]),
+              default="text", help="text (FILE:LINE:COL lines), json, github (workflow "
+              "annotations) or sarif (SARIF 2.1.0, for code scanning).")
+@click.option("--depfile", type=click.Path(dir_okay=False),
+              help="Write a make dependency file: this file on every input file read.")
 @click.option("--dump", is_flag=True, help="Print the checked problem (IR 1).")
 @click.option("--dump-stages", is_flag=True,
               help="Print the problem in stage form: what a structure-exploiting solver gets.")
 @_guarded
-def check(files: tuple[str, ...], as_json: bool, dump: bool, dump_stages: bool) -> int:
+def check(files: tuple[str, ...], as_json: bool, output_format: str, depfile: str | None,
+          dump: bool, dump_stages: bool) -> int:
     """Check problem files: one summary line per valid file, every error of an invalid one."""
     from impactc.pipeline import check_files
     results = check_files(files)
+    if depfile:
+        from impactc.export.fingerprint import depfile_text
+        inputs = [i for r in results for i in (r.problem.inputs if r.problem else (r.file,))]
+        _write_depfile(depfile, depfile_text(depfile, tuple(dict.fromkeys(inputs))))
     if as_json:
-        click.echo(json.dumps([r.to_json() for r in results], indent=2))
+        output_format = "json"
+    if output_format in ("json", "github", "sarif"):
+        from impactc.frontend import annotations
+        click.echo(annotations.render(results, output_format))
     else:
         for result in results:
             for diagnostic in result.diagnostics:
@@ -103,6 +116,11 @@ def check(files: tuple[str, ...], as_json: bool, dump: bool, dump_stages: bool) 
                 if dump_stages:
                     from impactc.pipeline import stages_of
                     click.echo(stages_of(result.problem).dump())
+        if len(results) > 1:
+            bad = [r for r in results if not r.ok]
+            errors = sum(d.severity == "error" for r in bad for d in r.diagnostics)
+            click.echo(f"{len(results)} files: {len(results) - len(bad)} ok, {len(bad)} with "
+                       f"{errors} error{'s' if errors != 1 else ''}")
     return 0 if all(r.ok for r in results) else EXIT_INPUT
 
 
@@ -126,18 +144,24 @@ def _problem_options(command: Callable[..., Any]) -> Callable[..., Any]:
     return command
 
 
-def _compile(file: str, sets: tuple[str, ...], solver: str | None, qpsol: str | None,
-             solver_options: tuple[str, ...], method: str | None, N: int | None,
-             integrator: str | None) -> Any:
-    """The problem's Nlp, its warnings printed first (on stderr, before any result)."""
+def _load(file: str, sets: tuple[str, ...], solver: str | None, qpsol: str | None,
+          solver_options: tuple[str, ...], method: str | None, N: int | None,
+          integrator: str | None) -> Any:
+    """The checked problem (IR 1), its warnings printed first (on stderr, before any result)."""
     from impactc.frontend.overrides import Overrides
-    from impactc.pipeline import compile_nlp
+    from impactc.pipeline import load_problem
     overrides = Overrides(Overrides.parse_sets(sets), solver, qpsol, method, N, integrator,
                           Overrides.parse_options(solver_options))
-    nlp = compile_nlp(file, overrides)
-    for warning in nlp.problem.warnings:
+    problem = load_problem(file, overrides)
+    for warning in problem.warnings:
         click.echo(str(warning), err=True)
-    return nlp
+    return problem
+
+
+def _compile(file: str, **problem: Any) -> Any:
+    """The problem's Nlp (IR 2), its warnings printed first."""
+    from impactc.transcription import transcribe
+    return transcribe(_load(file, **problem))
 
 
 @main.command()
@@ -169,24 +193,66 @@ def solve(file: str, as_json: bool, plot: str | None, **problem: Any) -> int:
 
 
 @main.command()
-@click.argument("file", type=click.Path(dir_okay=False))
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @click.option("-o", "--output", type=click.Path(file_okay=False),
-              help="The folder to write (default: build/<name>).")
+              help="The folder to write (default: build/<name>); with several files, the folder "
+                   "that gets one folder per problem.")
 @click.option("--no-compile", is_flag=True, help="Write the sources only.")
 @click.option("--allow-existing", is_flag=True,
               help="Write into a non-empty folder impactc did not create (no file of yours is "
                    "changed).")
+@click.option("--force", is_flag=True, help="Rebuild even when the folder is up to date.")
+@click.option("--depfile", type=click.Path(dir_okay=False),
+              help="Write a make dependency file: <folder>/manifest.json on every input file.")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1,
+              help="With several files: how many to build at once.")
 @_problem_options
 @_guarded
-def build(file: str, output: str | None, no_compile: bool, allow_existing: bool,
-          **problem: Any) -> int:
-    """Export the problem as a self-contained C library folder, compiled and smoke-run."""
+def build(files: tuple[str, ...], output: str | None, no_compile: bool, allow_existing: bool,
+          force: bool, depfile: str | None, jobs: int, **problem: Any) -> int:
+    """Export problems as self-contained C library folders, compiled and smoke-run."""
+    if len(files) > 1:
+        if depfile:
+            raise click.UsageError("--depfile takes one problem file (one folder per rule)")
+        from impactc.batch import build_many
+        return build_many(files, output, jobs, _flags(no_compile, allow_existing, force,
+                                                      problem))
+    return _build_one(files[0], output, no_compile, allow_existing, force, depfile, problem)
+
+
+def _flags(no_compile: bool, allow_existing: bool, force: bool,
+           options: dict[str, Any]) -> list[str]:
+    """The command line that builds one of several problems as this one asked for all."""
+    flags = [name for name, on in (("--no-compile", no_compile),
+                                   ("--allow-existing", allow_existing),
+                                   ("--force", force)) if on]
+    for value in options["sets"]:
+        flags += ["--set", value]
+    for value in options["solver_options"]:
+        flags += ["--option", value]
+    for key in ("solver", "qpsol", "method", "N", "integrator"):
+        if options[key] is not None:
+            flags += [f"--{key}", str(options[key])]
+    return flags
+
+
+def _build_one(file: str, output: str | None, no_compile: bool, allow_existing: bool,
+               force: bool, depfile: str | None, options: dict[str, Any]) -> int:
     from pathlib import Path
 
+    from impactc.export.build import MANIFEST, up_to_date
+    from impactc.export.fingerprint import depfile_text
     from impactc.pipeline import export
-    nlp = _compile(file, **problem)
-    target = Path(output) if output else Path("build") / nlp.problem.name
-    report = export(nlp, target, Path(file).name, not no_compile, allow_existing)
+    from impactc.transcription import transcribe
+    checked = _load(file, **options)
+    target = Path(output) if output else Path("build") / checked.name
+    if depfile:
+        _write_depfile(depfile, depfile_text(str(target / MANIFEST), checked.inputs))
+    if not force and up_to_date(checked, target, not no_compile):
+        click.echo(f"{target} is up to date (built from the same inputs); --force rebuilds")
+        return 0
+    report = export(transcribe(checked), target, Path(file).name, not no_compile,
+                    allow_existing)
     if report.note:
         click.echo(f"impactc: note: {report.note}", err=True)
     if report.loop_note:
@@ -196,6 +262,16 @@ def build(file: str, output: str | None, no_compile: bool, allow_existing: bool,
         click.echo(f"hello world ({language}):")
         click.echo("  " + "\n  ".join(text.strip().splitlines()[-3:]))
     return 0
+
+
+def _write_depfile(path: str, text: str) -> None:
+    from pathlib import Path
+    try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(text)
+    except OSError as err:
+        raise EnvironmentProblem(f"cannot write the dependency file {path}: "
+                                 f"{err.strerror or err}") from None
 
 
 def _disturbance(text: str | None, nu: int) -> Any:

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from impactc.errors import BuildError, EnvironmentProblem, SolverFailure, UsageError
+from impactc.export.fingerprint import fingerprint
+from impactc.frontend.problem import Problem
 from impactc.export import codegen, toolchain
 from impactc.export.backends import Backend, backend_for
 from impactc.export.render import manifest, render_targets, view
@@ -82,6 +84,26 @@ def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True
 
 MANIFEST = "manifest.json"
 RUNTIME = Path(__file__).resolve().parent / "runtime"
+
+
+def up_to_date(problem: Problem, output: Path, compiled: bool) -> bool:
+    """Was ``output`` built from exactly these inputs, and is all of it still there? Then its
+    manifest is touched (make compares times) and nothing else is done."""
+    manifest_path = output / MANIFEST
+    try:
+        data = json.loads(manifest_path.read_text())
+    except (OSError, ValueError):
+        return False
+    if not isinstance(data, dict) or not data.get("inputs_sha256") or \
+            data["inputs_sha256"] != fingerprint(problem, compiled):
+        return False
+    needed = set(owned_files(output) or ())
+    if not compiled:  # what make would build is not there, and need not be
+        needed -= set(toolchain.make_products(problem.name, output))
+    if not all((output / f).exists() for f in needed if not f.endswith(".o")):
+        return False
+    os.utime(manifest_path)
+    return True
 
 
 def owned_files(folder: Path) -> set[str] | None:
@@ -161,8 +183,13 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
     # what the folder's Makefile makes is ours too, even when the user ran make later
     products = toolchain.make_products(nlp.problem.name, directory)
     files = sorted({p.name for p in directory.iterdir()} | set(products) | {MANIFEST})
+    # the fingerprint of a build that did all it should: a later build of the same inputs
+    # is then up to date (one whose smoke run did not solve is not)
+    done = not report.not_solved
     (directory / MANIFEST).write_text(json.dumps(
-        {**manifest(nlp, code, view_), "files": files}, indent=2, sort_keys=True) + "\n")
+        {**manifest(nlp, code, view_), "files": files, "inputs": list(nlp.problem.inputs),
+         "inputs_sha256": fingerprint(nlp.problem, compile_and_run) if done else ""},
+        indent=2, sort_keys=True) + "\n")
     report.files = {p.name: p.stat().st_size for p in sorted(directory.iterdir())
                     if p.is_file() and p.suffix != ".o"}
     return report

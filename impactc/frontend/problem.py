@@ -170,6 +170,7 @@ class Problem:
     x_current: str = ""  # the parameter an 'at: t0' constraint equates with x
     source_hash: str = ""
     warnings: tuple[Diagnostic, ...] = ()  # printed by the command line before any result
+    inputs: tuple[str, ...] = ()  # every file the problem was read from, as the user named it
 
     def parameter(self, name: str) -> Parameter:
         return next(p for p in self.parameters if p.name == name)

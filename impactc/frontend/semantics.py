@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -71,7 +72,8 @@ def build_problem(validated: ValidatedInput) -> Problem:
         constraints=_constraints(src, data, scope, model, horizon, T, errors),
         method=method, solver=_solver(src, data, errors),
         export=tuple(data.get("export", DEFAULT_TARGETS)), t=t, T=T,
-        source_hash=_hash(validated), warnings=tuple(errors.warnings))
+        source_hash=_hash(validated), warnings=tuple(errors.warnings),
+        inputs=_inputs(validated))
     errors.raise_if_errors()
     return _with_x_current(problem)
 
@@ -81,6 +83,19 @@ def _hash(validated: ValidatedInput) -> str:
     digest.update(repr(validated.source.data).encode())
     digest.update(repr(validated.model_data).encode())
     return digest.hexdigest()
+
+
+def _inputs(validated: ValidatedInput) -> tuple[str, ...]:
+    """The files the problem is read from: the problem file, its model file, the model's
+    external equations (a .casadi Function, an FMU), as paths the user's make can use."""
+    files = [validated.source.file]
+    model_file = validated.model_where.source.file
+    if model_file != validated.source.file:
+        files.append(model_file)
+    external = (validated.model_data.get("equations") or {}).get("external")
+    if isinstance(external, dict) and isinstance(external.get("file_name"), str):
+        files.append(str(Path(model_file).parent / external["file_name"]))
+    return tuple(files)
 
 
 def _symbolic(validated: ValidatedInput) -> Any:

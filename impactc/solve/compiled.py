@@ -7,7 +7,6 @@ hash, its method, impactc's version and the C compiler.
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import importlib.util
 import os
@@ -20,6 +19,7 @@ import numpy as np
 
 from impactc import __version__
 from impactc.export.build import build
+from impactc.export.fingerprint import code_hash
 from impactc.export.render import class_name
 from impactc.transcription.nlp import Nlp
 
@@ -34,24 +34,11 @@ def cache_root() -> Path:
     return Path(configured) if configured else Path.home() / ".cache" / "impactc"
 
 
-@functools.cache
-def _code_hash() -> str:
-    """impactc's own code that shapes an export: a changed template or runtime file makes a
-    new cache entry even within one version."""
-    package = Path(__file__).resolve().parent.parent
-    digest = hashlib.sha256()
-    for path in sorted(package.rglob("*")):
-        if path.suffix in (".py", ".j2", ".c", ".h") and path.is_file():
-            digest.update(path.relative_to(package).as_posix().encode())
-            digest.update(path.read_bytes())
-    return digest.hexdigest()
-
-
 def cache_key(nlp: Nlp) -> str:
     digest = hashlib.sha256()
     problem = nlp.problem
     for part in (problem.source_hash, repr(nlp.method), repr(problem.solver.options),
-                 __version__, _code_hash(), os.environ.get("CC", "cc"),
+                 __version__, code_hash(), os.environ.get("CC", "cc"),
                  os.environ.get("CFLAGS", "")):
         digest.update(part.encode())
     return digest.hexdigest()[:20]
