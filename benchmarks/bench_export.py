@@ -239,7 +239,8 @@ def table(rows: list[Row]) -> list[str]:
         t = r.timing
         lines.append(f"| {c.problem} | {r.N} | {c.label} | {t['median_us']:.1f} | "
                      f"{t['max_us']:.1f} | {ratio} | {t['mean_iterations']:.2f} | "
-                     f"{t['us_per_iteration']:.1f} | {int(t['failures'])} of {c.steps} | {r.build_s:.1f} | "
+                     f"{t['us_per_iteration']:.1f} | {int(t['failures'])} of {c.steps} | "
+                     f"{r.build_s:.1f} | "
                      f"{r.code_bytes:,d} | {r.static_bytes:,d} |")
     return lines
 

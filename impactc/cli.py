@@ -16,8 +16,7 @@ from typing import Any
 import click
 
 from impactc import __version__
-from impactc.errors import (BuildError, EnvironmentProblem, ProblemError, SolverFailure,
-                            UsageError)
+from impactc.errors import BuildError, EnvironmentProblem, ProblemError, SolverFailure, UsageError
 from impactc.registries import INTEGRATORS, METHODS
 
 EXIT_INPUT, EXIT_ENVIRONMENT, EXIT_SOLVER, EXIT_INTERNAL = 1, 2, 3, 70

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_export import C_TESTS, STRICT, loop_program, parse_loop, sh
 
 from impactc.export.build import build
 from impactc.frontend.overrides import Overrides
@@ -22,7 +23,6 @@ from impactc.simulate.closed_loop import closed_loop
 from impactc.solve.solver import Solver
 
 from conftest import ROOT, run_cli
-from test_export import C_TESTS, STRICT, loop_program, parse_loop, sh
 
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]

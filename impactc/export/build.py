@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from impactc.errors import BuildError, EnvironmentProblem, SolverFailure, UsageError
-from impactc.export.fingerprint import fingerprint
-from impactc.frontend.problem import Problem
 from impactc.export import codegen, toolchain
 from impactc.export.backends import Backend, backend_for
+from impactc.export.fingerprint import fingerprint
 from impactc.export.render import manifest, render_targets, view
+from impactc.frontend.problem import Problem
 from impactc.registries import TARGETS
 from impactc.transcription.nlp import Nlp
 

@@ -17,7 +17,6 @@ import casadi as ca
 
 from impactc.diagnostics import did_you_mean
 
-
 # the longest expression impactc reads (a bound on the work of one string: 10,000 terms fit)
 MAX_EXPRESSION_LENGTH = 1_000_000
 

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import copy
 import json
-
-import jsonschema
 from dataclasses import dataclass, field
 from typing import Any
+
+import jsonschema
 
 from impactc.diagnostics import did_you_mean
 from impactc.errors import UsageError

@@ -16,6 +16,7 @@ import numpy as np
 
 from impactc.diagnostics import did_you_mean
 from impactc.errors import Collector
+from impactc.frontend import limits
 from impactc.frontend.expressions import (
     ExprError,
     Relation,
@@ -23,7 +24,6 @@ from impactc.frontend.expressions import (
     parse_relation,
     shape_of,
 )
-from impactc.frontend import limits
 from impactc.frontend.identifiers import identifier_problem
 from impactc.frontend.model import build_model, declared_names, model_parameters
 from impactc.frontend.problem import (

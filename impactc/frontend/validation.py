@@ -10,7 +10,6 @@ from impactc.errors import Collector, ProblemError
 from impactc.frontend.schema import check_against_schema
 from impactc.frontend.source import ModelSource, Source, load_source
 
-
 # the keys of a model file: one of them is there, or the file is not a model at all
 MODEL_KEYS = frozenset({"differential_states", "algebraic_states", "controls", "equations"})
 

@@ -143,7 +143,8 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         classes.append({
             "nx": c.nx, "nu": c.nu, "ng": c.ng, "nxn": c.nx_next,
             "nps": int(c.bounds.size1_in(0)), "eval": picks["eval"], "jac": picks["jac"],
-            "hess": picks["hess"], "bounds": picks["bounds"], "T": _offset(c, "T"), "u": _offset(c, "u"),
+            "hess": picks["hess"], "bounds": picks["bounds"], "T": _offset(c, "T"),
+            "u": _offset(c, "u"),
             "z": _offset(c, "z"), "z_next": _offset(c, "z_next"), "xc": _offset(c, "xc"),
             "n_xc": _count(c, "xc"), "xe": _offset(c, "xe"), "n_xe": _count(c, "xe"),
             "zc": _offset(c, "zc"), "n_zc": _count(c, "zc"), "points": len(c.points)})
