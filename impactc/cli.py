@@ -118,8 +118,10 @@ def check(files: tuple[str, ...], as_json: bool, output_format: str, depfile: st
         if len(results) > 1:
             bad = [r for r in results if not r.ok]
             errors = sum(d.severity == "error" for r in bad for d in r.diagnostics)
-            click.echo(f"{len(results)} files: {len(results) - len(bad)} ok, {len(bad)} with "
-                       f"{errors} error{'s' if errors != 1 else ''}")
+            summary = f"{len(results)} files: {len(results) - len(bad)} ok"
+            if bad:
+                summary += f", {len(bad)} with {errors} error{'s' if errors != 1 else ''}"
+            click.echo(summary)
     return 0 if all(r.ok for r in results) else EXIT_INPUT
 
 

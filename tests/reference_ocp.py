@@ -100,23 +100,34 @@ def solve(ocp: Ocp, method: str = "rk4", steps: int = 1, degree: int = 3,
     for k in range(N):
         t = k * h
         if method == "collocation":
+            # `steps` finite elements of `degree` points each per interval
             tau = _points(degree, scheme)
             C, D, B = lagrange_coefficients(tau)
-            Xc = opti.variable(ocp.nx, degree)
-            Zc = opti.variable(ocp.nz, degree) if ocp.nz else None
-            pts = ca.horzcat(X[:, k], Xc)
-            for j in range(degree):
-                zj = Zc[:, j] if ocp.nz else None
-                tj = t + tau[j] * h
-                opti.subject_to(h * ocp.ode(Xc[:, j], U[:, k], zj, tj) == pts @ C[:, j])
-                if ocp.nz:
-                    opti.subject_to(ocp.alg(Xc[:, j], U[:, k], zj, tj) == 0)
-                    opti.set_initial(Zc[:, j], ocp.z_guess)
-                if ocp.integral:
-                    J += h * B[j] * ocp.integral(Xc[:, j], U[:, k], zj, tj)
-                if ocp.x_guess:
-                    opti.set_initial(Xc[:, j], ocp.x_guess(k + 0.5))
-            opti.subject_to(X[:, k + 1] == pts @ D)
+            he, start = h / steps, X[:, k]
+            for m in range(steps):
+                te = t + m * he
+                Xc = opti.variable(ocp.nx, degree)
+                Zc = opti.variable(ocp.nz, degree) if ocp.nz else None
+                pts = ca.horzcat(start, Xc)
+                for j in range(degree):
+                    zj = Zc[:, j] if ocp.nz else None
+                    tj = te + tau[j] * he
+                    opti.subject_to(he * ocp.ode(Xc[:, j], U[:, k], zj, tj) == pts @ C[:, j])
+                    if ocp.nz:
+                        opti.subject_to(ocp.alg(Xc[:, j], U[:, k], zj, tj) == 0)
+                        opti.set_initial(Zc[:, j], ocp.z_guess)
+                    if ocp.integral:
+                        J += he * B[j] * ocp.integral(Xc[:, j], U[:, k], zj, tj)
+                    if ocp.x_guess:
+                        opti.set_initial(Xc[:, j], ocp.x_guess(k + (m + 0.5) / steps))
+                if m < steps - 1:
+                    end = opti.variable(ocp.nx)
+                    opti.subject_to(end == pts @ D)
+                    if ocp.x_guess:
+                        opti.set_initial(end, ocp.x_guess(k + (m + 1) / steps))
+                    start = end
+                else:
+                    opti.subject_to(X[:, k + 1] == pts @ D)
         else:
             xn, q = _rk4(ocp, X[:, k], U[:, k], t, h, steps, method == "euler")
             opti.subject_to(X[:, k + 1] == xn)

@@ -14,7 +14,8 @@ def test_check_all_examples_prints_one_summary_line_each() -> None:
     result = run_cli("check", *[str(p.relative_to(ROOT)) for p in PROBLEMS])
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
-    assert len(lines) == len(PROBLEMS)
+    assert len(lines) == len(PROBLEMS) + 1
+    assert lines[-1] == f"{len(PROBLEMS)} files: {len(PROBLEMS)} ok"
     motor = next(line for line in lines if line.startswith("problems/motor.yaml"))
     assert "nx=2 nu=1 nz=0 np=14 N=50 method=multiple_shooting solver=sqpmethod+qrqp" in motor
 
@@ -119,3 +120,15 @@ def test_a_refused_export_writes_nothing(tmp_path: Path) -> None:
                      "single_shooting", "-o", str(out))
     assert result.returncode == 1 and "impactc_sqp cannot export this problem" in result.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_collocation_key_without_collocation_is_a_positioned_warning(tmp_path: Path) -> None:
+    text = (ROOT / "problems" / "motor.yaml").read_text()
+    text = text.replace("  N: 50", "  N: 50\n  degree: 3", 1)
+    assert "degree: 3" in text
+    problem = tmp_path / "motor.yaml"
+    problem.write_text(text)
+    result = run_cli("check", str(problem))
+    assert result.returncode == 0, result.stderr
+    line = next(n for n, t in enumerate(text.splitlines(), 1) if t == "  degree: 3")
+    assert f"motor.yaml:{line}:3: warning: 'degree' applies to collocation" in result.stderr

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -86,9 +87,12 @@ def test_qp_solver_refused_on_an_nlp_with_the_nonlinear_term(name: str) -> None:
         solve("pendulum", SolverConfig(name))
     messages = [(d.position.line, d.message) for d in err.value.diagnostics]
     assert "solves QPs only" in messages[0][1]
-    # the ODE of dpos (line 29) and dtheta (30) of problems/pendulum.yaml are nonlinear
+    # the ODEs of dpos and dtheta in problems/pendulum.yaml are nonlinear
+    source = (ROOT / "problems" / "pendulum.yaml").read_text().splitlines()
+    expected = {n for n, text in enumerate(source, 1) if re.match(r"\s+d(pos|theta): \(", text)}
+    assert len(expected) == 2
     lines = {line for line, message in messages if "is nonlinear" in message}
-    assert {29, 30} <= lines
+    assert expected <= lines
 
 
 def test_qp_refusal_from_the_command_line() -> None:

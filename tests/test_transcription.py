@@ -347,3 +347,23 @@ def test_impactc_sqp_on_direct_collocation_reaches_the_reference(name: str) -> N
     expected, _, _ = ref.solve(REFERENCES[name](N), method="collocation",
                                degree=nlp.method.degree, scheme=nlp.method.scheme)
     assert_same_objective(result.objective, expected)
+
+
+@pytest.mark.parametrize("name, N", [("motor", 8), ("pendulum", 40), ("cart_pendulum_dae", 8)])
+def test_direct_collocation_with_finite_elements_matches_reference(name: str, N: int) -> None:
+    """`steps` in direct_collocation: several collocation elements per control interval (the
+    pendulum needs 40 intervals to reach its terminal state with its bounded force)."""
+    from dataclasses import replace
+
+    from impactc.transcription import transcribe
+    nlp = compile_nlp(ROOT / "problems" / f"{name}.yaml",
+                      Overrides(method="direct_collocation", N=N))
+    two = transcribe(nlp.problem, replace(nlp.method, steps=2))
+    result = Solver(two, SolverConfig("ipopt")).solve()
+    assert result.success, result.status
+    expected, _, _ = ref.solve(REFERENCES[name](N), method="collocation", steps=2,
+                               degree=two.method.degree, scheme=two.method.scheme)
+    one, _, _ = ref.solve(REFERENCES[name](N), method="collocation", steps=1,
+                          degree=two.method.degree, scheme=two.method.scheme)
+    assert_same_objective(result.objective, expected, rel=1e-8)
+    assert abs(expected - one) > 1e-10 * abs(one)  # the elements change the discretization

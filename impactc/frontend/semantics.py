@@ -441,6 +441,12 @@ def _method(src: Source, data: dict, model_data: dict, errors: Collector) -> Met
     if kind == "direct_collocation" and "integrator" in spec:
         errors.warning(src.key_pos(("method", "integrator")),
                        "direct_collocation has no integrator; 'integrator' is ignored")
+    collocating = kind == "direct_collocation" or integrator == "collocation"
+    for key in ("degree", "scheme"):
+        if key in spec and not collocating:
+            errors.warning(src.key_pos(("method", key)),
+                           f"'{key}' applies to collocation (direct_collocation, or the "
+                           f"collocation integrator); the {integrator} integrator ignores it")
     N, steps = spec["N"], spec.get("steps", 1)
     for key, value, limit in (("N", N, limits.MAX_INTERVALS),
                               ("steps", steps, limits.MAX_STEPS)):
