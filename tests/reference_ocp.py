@@ -29,6 +29,7 @@ class Ocp:
     alg: Fn | None = None  # (x, u, z, t) -> 0
     integral: Fn | None = None  # (x, u, z, t)
     stage_sum: Fn | None = None  # (x, u, z, k)
+    stage_sum_h: Fn | None = None  # (x, u, h): a sum term with the interval length h = T/N
     terminal: Fn | None = None  # (x, T)
     x0: Any = None  # x(0) == x0
     xf: dict[int, float] = field(default_factory=dict)  # x_i(T) == value
@@ -139,6 +140,8 @@ def solve(ocp: Ocp, method: str = "rk4", steps: int = 1, degree: int = 3,
     for k in range(N):
         if ocp.stage_sum:
             J += ocp.stage_sum(X[:, k], U[:, k], None, k)
+        if ocp.stage_sum_h:
+            J += ocp.stage_sum_h(X[:, k], U[:, k], h)
     if ocp.terminal:
         J += ocp.terminal(X[:, N], T)
     if ocp.x0 is not None:

@@ -81,9 +81,16 @@ def build_constants(data: dict, where: ModelSource, errors: Collector) -> dict[s
     return constants
 
 
+def time_names(t: Any, T: Any, N: int) -> dict[str, Any]:
+    """The built-in names of time: t, the horizon T, the number of intervals N and the
+    interval length dt = T/N (an expression of the decision variable T when T is free)."""
+    return {"t": t, "T": T, "N": ca.DM(N), "dt": T / N}
+
+
 def build_model(data: dict, where: ModelSource, parameters: Mapping[str, Any],
                 time: Mapping[str, Any], errors: Collector) -> Model | None:
-    """Build the model; ``parameters`` maps parameter names to their symbols, ``time`` t and T."""
+    """Build the model; ``parameters`` maps parameter names to their symbols, ``time`` the names of
+    `time_names`."""
     states = _variables(data, "differential_states")
     algebraic = _variables(data, "algebraic_states")
     controls, outputs = _variables(data, "controls"), _variables(data, "outputs")

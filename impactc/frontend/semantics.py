@@ -25,7 +25,7 @@ from impactc.frontend.expressions import (
     shape_of,
 )
 from impactc.frontend.identifiers import identifier_problem
-from impactc.frontend.model import build_model, declared_names, model_parameters
+from impactc.frontend.model import build_model, declared_names, model_parameters, time_names
 from impactc.frontend.problem import (
     Constraint,
     Guess,
@@ -42,7 +42,8 @@ from impactc.frontend.validation import ValidatedInput
 from impactc.registries import DEFAULT_QPSOL, DEFAULT_TARGETS, QPSOLS, SOLVERS
 
 BUILTINS = {"x": "the stacked differential states", "u": "the stacked controls",
-            "z": "the stacked algebraic states", "t": "time", "T": "the horizon length"}
+            "z": "the stacked algebraic states", "t": "time", "T": "the horizon length",
+            "N": "the number of intervals", "dt": "the interval length T/N"}
 
 
 def build_problem(validated: ValidatedInput) -> Problem:
@@ -56,13 +57,13 @@ def build_problem(validated: ValidatedInput) -> Problem:
     parameters = _parameters(src, data, validated, symbolic, method.N, errors)
     t, T = symbolic.sym("t"), symbolic.sym("T")
     param_symbols = {p.name: p.symbol for p in parameters}
-    model = build_model(validated.model_data, validated.model_where, param_symbols,
-                        {"t": t, "T": T}, errors)
+    time = time_names(t, T, method.N)
+    model = build_model(validated.model_data, validated.model_where, param_symbols, time, errors)
     if model is None:
         errors.raise_if_errors()
     assert model is not None
     _warn_shadowing(validated.model_where, model_names, errors)
-    scope = _problem_scope(model, param_symbols, t, T)
+    scope = _problem_scope(model, param_symbols, time)
     horizon = _horizon(src, data, parameters, errors)
     problem = Problem(
         name=data["name"], description=data.get("description", ""), file=src.file, model=model,
@@ -146,8 +147,8 @@ def _warn_shadowing(where: ModelSource, model_names: dict, errors: Collector) ->
                            f"({BUILTINS[name]}) in expressions")
 
 
-def _problem_scope(model: Model, params: dict[str, Any], t: Any, T: Any) -> dict[str, Any]:
-    scope: dict[str, Any] = {"t": t, "T": T, "x": model.x, "u": model.u, "z": model.z}
+def _problem_scope(model: Model, params: dict[str, Any], time: dict[str, Any]) -> dict[str, Any]:
+    scope: dict[str, Any] = {**time, "x": model.x, "u": model.u, "z": model.z}
     scope.update({v.name: model.x[i] for i, v in enumerate(model.states)})
     scope.update({v.name: model.z[i] for i, v in enumerate(model.algebraic)})
     scope.update({v.name: model.u[i] for i, v in enumerate(model.controls)})

@@ -27,7 +27,7 @@ from impactc.diagnostics import Diagnostic, Position, did_you_mean
 from impactc.errors import Collector, ProblemError, UsageError
 from impactc.export.render import class_name
 from impactc.frontend.external_models import symbolic_type
-from impactc.frontend.model import build_model
+from impactc.frontend.model import build_model, time_names
 from impactc.frontend.schema import check_against_schema
 from impactc.frontend.source import ModelSource, load_source
 from impactc.solve.solver import Solver, SolveResult
@@ -175,7 +175,8 @@ def file_plant(path: str, nlp: Nlp, sample_time: float) -> Plant:
     params = {p["name"]: symbolic.sym(p["name"], int(np.size(p["value"])))
               for p in source.data.get("parameters") or []}
     t, T = symbolic.sym("t"), symbolic.sym("T")
-    model = build_model(source.data, where, params, {"t": t, "T": T}, collector)
+    model = build_model(source.data, where, params, time_names(t, T, nlp.problem.method.N),
+                        collector)
     collector.raise_if_errors()
     assert model is not None
     ours = nlp.problem.model
