@@ -5,8 +5,10 @@ an independent reference written directly in CasADi with the same discretization
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import reference_ocp as ref
 from test_transcription import assert_same_objective, min_time, motor
@@ -60,3 +62,92 @@ def test_N_and_dt_in_a_fixed_horizon(tmp_path: Path) -> None:
     _, result = solve_file(path, N=25)
     expected, _, _ = ref.solve(motor(25))
     assert_same_objective(result.objective, expected)
+
+
+# -- guesses -----------------------------------------------------------------------------------
+
+def guess_of(path: Path, **overrides):
+    nlp = compile_nlp(path, Overrides(**overrides))
+    X, U, _, T = nlp.functions()["trajectories"](nlp.w0, nlp.parameter_vector())
+    return np.array(X), np.array(U), float(T)
+
+
+def test_guesses_as_expressions_lists_and_lines(tmp_path: Path) -> None:
+    N = 8
+    theta = ", ".join(str(0.1 * k) for k in range(N + 1))
+    path = edited(tmp_path, "pendulum", ("  N: 40", f"  N: {N}"), ("parameters:", f"""\
+initial_guess:
+  pos: pi/2
+  dpos: sin(pi*t/T) + N*dt/T
+  theta: [{theta}]
+  dtheta: {{from: -L, to: 2*L}}
+  F: "-1.5"
+
+parameters:"""))
+    X, U, _ = guess_of(path)
+    t = np.linspace(0, 2.0, N + 1)  # the pendulum's horizon is 2 s, its L 2
+    np.testing.assert_allclose(X[0], np.pi / 2, rtol=1e-15)
+    np.testing.assert_allclose(X[1], 0.1 * np.arange(N + 1), rtol=1e-15)
+    np.testing.assert_allclose(X[2], np.sin(np.pi * t / 2.0) + 1, atol=1e-15)
+    np.testing.assert_allclose(X[3], np.linspace(-2.0, 4.0, N + 1), atol=1e-15)
+    np.testing.assert_allclose(U, -1.5)
+
+
+def test_a_guess_on_every_method_reaches_the_grid(tmp_path: Path) -> None:
+    path = edited(tmp_path, "pendulum", ("parameters:", "initial_guess:\n  theta: pi*t/T\n\n"
+                                         "parameters:"))
+    for method in ("multiple_shooting", "direct_collocation"):
+        X, _, _ = guess_of(path, method=method)
+        np.testing.assert_allclose(X[1], np.linspace(0, np.pi, X.shape[1]), atol=1e-14)
+
+
+def test_bad_guesses_are_positioned_errors(tmp_path: Path) -> None:
+    path = edited(tmp_path, "pendulum", ("  N: 40", "  N: 4"), ("parameters:", """\
+initial_guess:
+  pos: [1, 2, 3]
+  theta: 2*dpos
+  dpos: {from: 0, to: t}
+  dtheta: log(0)
+  F: [1, 2, 3, 4]
+
+parameters:"""))
+    text = path.read_text().splitlines()
+
+    def line(prefix: str) -> int:
+        return next(n for n, t in enumerate(text, 1) if t.startswith(prefix))
+
+    messages = diagnostics_of(path)
+    assert any(f":{line('  pos:')}:" in m and "5 here (N = 4), not 3" in m for m in messages)
+    assert any(f":{line('  theta:')}:" in m and "unknown name 'dpos'" in m for m in messages)
+    assert any(f":{line('  dpos:')}:" in m and "without t" in m for m in messages)
+    assert any(f":{line('  dtheta:')}:" in m and "not finite" in m for m in messages)
+    assert len(messages) == 4, messages  # a control has N values: F's four are right
+
+
+def test_a_guess_file_from_solve_json_seeds_the_next_solve(tmp_path: Path) -> None:
+    solution = run_cli("solve", "problems/min_time.yaml", "--json", "--solver", "ipopt")
+    assert solution.returncode == 0, solution.stderr
+    (tmp_path / "previous.json").write_text(solution.stdout)
+    previous = json.loads(solution.stdout)
+    path = edited(tmp_path, "min_time", ("  p: {from: 0, to: 1}\n  v: 0.5",
+                                         "  file: previous.json"),
+                  ("guess: 1.5", "guess: 1.0"))
+    X, U, T = guess_of(path)
+    np.testing.assert_allclose(X[0], previous["x_opt"]["p"], rtol=1e-15)
+    np.testing.assert_allclose(U[0], previous["u_opt"]["a"], rtol=1e-15)
+    assert T == previous["T"]
+    _, result = solve_file(path)
+    assert_same_objective(result.objective, 2.0)
+    assert result.iterations < previous["iterations"]
+    # on a grid twice as fine: resampled in normalized time
+    X, _, _ = guess_of(path, N=40)
+    fine = np.interp(np.linspace(0, 1, 41), np.linspace(0, 1, 21), previous["x_opt"]["v"])
+    np.testing.assert_allclose(X[1], fine, rtol=1e-14)
+
+
+def test_a_missing_guess_file_is_a_positioned_error(tmp_path: Path) -> None:
+    path = edited(tmp_path, "min_time", ("  p: {from: 0, to: 1}", "  file: nowhere.json"))
+    messages = diagnostics_of(path)
+    assert len(messages) == 1 and "the guess file 'nowhere.json' does not exist" in messages[0]
+    assert f"min_time.yaml:{path.read_text().splitlines().index('  file: nowhere.json') + 1}:" \
+        in messages[0]

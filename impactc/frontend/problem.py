@@ -102,11 +102,11 @@ class Horizon:
 
 @dataclass(frozen=True)
 class Guess:
-    """A linear initial guess from ``start`` at t = 0 to ``end`` at t = T."""
+    """The initial guess of one variable on the grid: N + 1 values for a state or an
+    algebraic state, N for a control."""
 
     name: str
-    start: float
-    end: float
+    values: tuple[float, ...]
 
 
 @dataclass(frozen=True)
@@ -228,7 +228,9 @@ class Problem:
                       "free": f"  horizon T free, guess {h.guess}, in [{h.min}, {h.max}]",
                       "parameter": f"  horizon T = parameter {h.parameter}"}[h.kind])
         for g in self.initial_guess:
-            lines.append(f"  initial guess {g.name}: {g.start} -> {g.end}")
+            values = g.values if len(g.values) <= 6 else \
+                [*g.values[:3], "...", *g.values[-2:]]
+            lines.append(f"  initial guess {g.name}: {', '.join(map(str, values))}")
         for term in self.objective:
             lines.append(f"  objective {term.kind}: {term.expr}")
         for c in self.constraints:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -25,10 +26,10 @@ from impactc.frontend.expressions import (
     shape_of,
 )
 from impactc.frontend.identifiers import identifier_problem
+from impactc.frontend.guesses import initial_guesses
 from impactc.frontend.model import build_model, declared_names, model_parameters, time_names
 from impactc.frontend.problem import (
     Constraint,
-    Guess,
     Horizon,
     Method,
     Model,
@@ -65,10 +66,13 @@ def build_problem(validated: ValidatedInput) -> Problem:
     _warn_shadowing(validated.model_where, model_names, errors)
     scope = _problem_scope(model, param_symbols, time)
     horizon = _horizon(src, data, parameters, errors)
+    guesses, T_guess = initial_guesses(src, data, model, parameters, time, horizon, method.N,
+                                       errors)
+    if T_guess is not None and horizon.kind == "free":
+        horizon = replace(horizon, guess=min(max(T_guess, horizon.min), horizon.max))
     problem = Problem(
         name=data["name"], description=data.get("description", ""), file=src.file, model=model,
-        parameters=parameters, horizon=horizon,
-        initial_guess=_initial_guess(src, data, model, errors),
+        parameters=parameters, horizon=horizon, initial_guess=guesses,
         objective=_objective(src, data, scope, errors),
         constraints=_constraints(src, data, scope, model, horizon, T, errors),
         method=method, solver=_solver(src, data, errors),
@@ -96,6 +100,9 @@ def _inputs(validated: ValidatedInput) -> tuple[str, ...]:
     external = (validated.model_data.get("equations") or {}).get("external")
     if isinstance(external, dict) and isinstance(external.get("file_name"), str):
         files.append(str(Path(model_file).parent / external["file_name"]))
+    guess_file = (validated.source.data.get("initial_guess") or {}).get("file")
+    if isinstance(guess_file, str):
+        files.append(str(Path(validated.source.file).parent / guess_file))
     return tuple(files)
 
 
@@ -261,20 +268,6 @@ def _horizon(src: Source, data: dict, parameters: tuple[Parameter, ...],
                      f"the guess {horizon.guess} is outside [min, max] = "
                      f"[{horizon.min}, {horizon.max}]")
     return horizon
-
-
-def _initial_guess(src: Source, data: dict, model: Model, errors: Collector) -> tuple[Guess, ...]:
-    names = [v.name for v in model.states + model.controls + model.algebraic]
-    guesses = []
-    for name, spec in (data.get("initial_guess") or {}).items():
-        if name not in names:
-            errors.error(src.key_pos(("initial_guess", name)),
-                         f"'{name}' is not a state, control or algebraic state"
-                         f"{did_you_mean(name, names)}")
-            continue
-        start, end = (spec["from"], spec["to"]) if isinstance(spec, dict) else (spec, spec)
-        guesses.append(Guess(name, float(start), float(end)))
-    return tuple(guesses)
 
 
 def _report(src: Source, path: JsonPath, err: ExprError, errors: Collector) -> None:

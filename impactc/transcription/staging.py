@@ -397,7 +397,7 @@ def guess_trajectories(problem: Problem, N: int) -> tuple[np.ndarray, np.ndarray
         for i, v in enumerate(variables):
             g = guesses.get(v.name)
             if g is not None:
-                out[i] = g.start + (g.end - g.start) * np.arange(stages) / N
+                out[i] = g.values
         return out
 
     return (trajectory(model.states, N + 1), trajectory(model.controls, N),
