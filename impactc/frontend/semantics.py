@@ -25,8 +25,8 @@ from impactc.frontend.expressions import (
     parse_relation,
     shape_of,
 )
-from impactc.frontend.identifiers import identifier_problem
 from impactc.frontend.guesses import initial_guesses
+from impactc.frontend.identifiers import identifier_problem
 from impactc.frontend.model import build_model, declared_names, model_parameters, time_names
 from impactc.frontend.problem import (
     Constraint,
