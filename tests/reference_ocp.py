@@ -29,6 +29,7 @@ class Ocp:
     alg: Fn | None = None  # (x, u, z, t) -> 0
     integral: Fn | None = None  # (x, u, z, t)
     stage_sum: Fn | None = None  # (x, u, z, k)
+    discrete: Fn | None = None  # (x, u, h) -> the next state: a discrete model, no ode
     stage_sum_h: Fn | None = None  # (x, u, h): a sum term with the interval length h = T/N
     terminal: Fn | None = None  # (x, T)
     x0: Any = None  # x(0) == x0
@@ -129,6 +130,8 @@ def solve(ocp: Ocp, method: str = "rk4", steps: int = 1, degree: int = 3,
                     start = end
                 else:
                     opti.subject_to(X[:, k + 1] == pts @ D)
+        elif ocp.discrete:
+            opti.subject_to(X[:, k + 1] == ocp.discrete(X[:, k], U[:, k], h))
         else:
             xn, q = _rk4(ocp, X[:, k], U[:, k], t, h, steps, method == "euler")
             opti.subject_to(X[:, k + 1] == xn)

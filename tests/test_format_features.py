@@ -11,12 +11,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 import reference_ocp as ref
-from test_transcription import assert_same_objective, min_time, motor
+from test_transcription import (
+    assert_same_objective,
+    mass_spring,
+    mass_spring_step,
+    min_time,
+    motor,
+)
 
 from impactc.errors import ProblemError
 from impactc.frontend.overrides import Overrides
 from impactc.frontend.problem import SolverConfig
 from impactc.pipeline import compile_nlp
+from impactc.simulate.closed_loop import CasadiController, model_plant, simulate
 from impactc.solve.solver import Solver
 
 from conftest import ROOT, run_cli
@@ -151,3 +158,46 @@ def test_a_missing_guess_file_is_a_positioned_error(tmp_path: Path) -> None:
     assert len(messages) == 1 and "the guess file 'nowhere.json' does not exist" in messages[0]
     assert f"min_time.yaml:{path.read_text().splitlines().index('  file: nowhere.json') + 1}:" \
         in messages[0]
+
+
+# -- discrete-time models ----------------------------------------------------------------------
+
+def test_a_discrete_model_is_a_qp_when_its_map_is_linear() -> None:
+    nlp = compile_nlp(ROOT / "problems" / "mass_spring.yaml", Overrides())
+    result = Solver(nlp, SolverConfig("clarabel")).solve()
+    assert result.success, result.status
+    expected, X, _ = ref.solve(mass_spring())
+    assert_same_objective(result.objective, expected)
+
+
+def test_a_discrete_model_is_its_own_plant() -> None:
+    nlp = compile_nlp(ROOT / "problems" / "mass_spring.yaml", Overrides())
+    p = nlp.p_default.copy()
+    result = simulate(nlp, 5, CasadiController(nlp, p), model_plant(nlp, 0.1), p)
+    for k in range(5):
+        expected = mass_spring_step(result.X[:, k], result.U[0, k], 0.1)
+        np.testing.assert_allclose(result.X[:, k + 1], np.array(expected).ravel(), rtol=1e-14)
+
+
+def test_what_a_discrete_model_cannot_have_is_a_positioned_error(tmp_path: Path) -> None:
+    path = edited(tmp_path, "mass_spring", ("  N: 40", "  N: 40\n  integrator: rk4\n  steps: 2"),
+                  ("  sum: dt*", "  integral: 1.0\n  sum: dt*"),
+                  ("      discrete:", "      ode: {p1: v1}\n      discrete:"))
+    text = path.read_text().splitlines()
+    messages = diagnostics_of(path)
+
+    def at(prefix: str) -> str:
+        return f"mass_spring.yaml:{next(n for n, t in enumerate(text, 1) if t.startswith(prefix))}:"
+    assert any(at("  integrator:") in m and "'integrator' does not apply" in m for m in messages)
+    assert any(at("  steps:") in m and "'steps' does not apply" in m for m in messages)
+    assert any(at("  integral:") in m and "has no integral: use 'sum'" in m for m in messages)
+    assert any(at("      discrete:") in m and "not both" in m for m in messages)
+    collocation = diagnostics_of_overridden(ROOT / "problems" / "mass_spring.yaml",
+                                            method="direct_collocation")
+    assert any("a discrete model has no collocation" in m for m in collocation)
+
+
+def diagnostics_of_overridden(path: Path, **overrides) -> list[str]:
+    with pytest.raises(ProblemError) as err:
+        compile_nlp(path, Overrides(**overrides))
+    return [str(d) for d in err.value.diagnostics]

@@ -155,6 +155,21 @@ def race_car(N: int = 100) -> ref.Ocp:
         x_guess=lambda k: [6 * k / N, 0, 0, 2])
 
 
+def mass_spring_step(x, F, h, k=4.0, m=0.5):
+    """Semi-implicit Euler of two masses and springs, written apart from the problem file."""
+    p1, v1, p2, v2 = (x[i] for i in range(4))
+    v1n = v1 + h * (-2 * k * p1 + k * p2) / m
+    v2n = v2 + h * (k * p1 - k * p2 + F) / m
+    return ca.vertcat(p1 + h * v1n, v1n, p2 + h * v2n, v2n)
+
+
+def mass_spring(N: int = 40) -> ref.Ocp:
+    return ref.Ocp(
+        nx=4, nu=1, N=N, T=4.0, ode=None, discrete=mass_spring_step,
+        stage_sum_h=lambda x, u, h: h * (ca.sumsqr(x) + 0.1 * u ** 2),
+        terminal=lambda x, T: 10 * ca.sumsqr(x), x0=[1, 0, 1, 0], u_bounds=(-2, 2))
+
+
 def chain_ode(x, u):
     D, L, m, g = 1.0, 0.033, 0.033, 9.81
     p = [ca.DM.zeros(3), x[0:3], x[3:6], x[6:9]]
@@ -183,7 +198,8 @@ def chain(N: int = 40) -> ref.Ocp:
 REFERENCES = {"motor": motor, "pendulum": pendulum, "cart_pendulum": cart_pendulum,
               "min_time": min_time, "tracking": tracking, "cart_pendulum_dae": cart_pendulum_dae,
               "obstacle": obstacle, "cart_pendulum_mpc": cart_pendulum_mpc, "swingup": swingup,
-              "race_car": race_car, "chain": chain}
+              "race_car": race_car, "chain": chain,
+              "mass_spring": mass_spring}
 
 
 def test_every_example_has_a_reference() -> None:

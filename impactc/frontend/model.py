@@ -112,16 +112,24 @@ def build_model(data: dict, where: ModelSource, parameters: Mapping[str, Any],
     inline = data["equations"]["inline"]
     output_exprs = _build_outputs(data, inline, scope, where, errors)
     outputs = outputs or tuple(Variable(name) for name in output_exprs)
-    ode = _build_ode(inline.get("ode") or {}, states, scope, where, errors)
+    kind = "discrete" if "discrete" in inline else "ode"
+    if "discrete" in inline and "ode" in inline:
+        errors.error(where.key_pos("equations", "inline", "discrete"), "a model is continuous "
+                     "(ode) or discrete (discrete: the next state), not both")
+    if kind == "discrete" and algebraic:
+        errors.error(where.key_pos("equations", "inline", "discrete"), "a discrete model has "
+                     "no algebraic states: write them into the next-state map")
+    ode = _build_ode(inline.get(kind) or {}, kind, states, scope, where, errors)
     alg = _build_alg(inline.get("alg") or [], algebraic, scope, where, errors)
     # After an error, go on with zeros so that the rest of the file is still checked.
     ode = ca.DM.zeros(len(states)) if ode is None else ode
     alg = ca.DM.zeros(len(algebraic)) if alg is None else alg
-    ode_positions = tuple(where.pos("equations", "inline", "ode", v.name) for v in states)
+    ode_positions = tuple(where.pos("equations", "inline", kind, v.name) for v in states)
     alg_positions = tuple(where.pos("equations", "inline", "alg", i)
                           for i in range(len(algebraic)))
     return Model(outputs=outputs, ode=ode, alg=alg, output_exprs=output_exprs,
-                 ode_positions=ode_positions, alg_positions=alg_positions, **common)
+                 ode_positions=ode_positions, alg_positions=alg_positions,
+                 discrete=kind == "discrete", **common)
 
 
 def _stacked(symbolic: Any, kind: str, variables: tuple[Variable, ...]) -> Any:
@@ -156,31 +164,34 @@ def _build_outputs(data: dict, inline: dict, scope: dict[str, Any], where: Model
     return exprs
 
 
-def _build_ode(ode_data: dict, states: tuple[Variable, ...], scope: dict[str, Any],
+def _build_ode(ode_data: dict, kind: str, states: tuple[Variable, ...], scope: dict[str, Any],
                where: ModelSource, errors: Collector) -> Any:
+    """The right-hand sides dx/dt (kind "ode"), or the next states x+ ("discrete")."""
     names = [s.name for s in states]
+    what = "ODE" if kind == "ode" else "next-state equation"
     rhs: list[Any] = []
     ok = True
     for i, state in enumerate(states):
         if state.name not in ode_data:
             errors.error(where.pos("differential_states", i, "name"),
-                         f"differential state '{state.name}' has no ODE "
-                         f"(add '{state.name}: ...' under equations.inline.ode)")
+                         f"differential state '{state.name}' has no {what} "
+                         f"(add '{state.name}: ...' under equations.inline.{kind})")
             ok = False
             continue
         value = evaluate(ode_data[state.name], scope, where,
-                         ("equations", "inline", "ode", state.name), errors)
+                         ("equations", "inline", kind, state.name), errors)
         if value is not None and shape_of(value) != (1, 1):
-            errors.error(where.pos("equations", "inline", "ode", state.name),
-                         f"the ODE of '{state.name}' must be a scalar, not "
+            errors.error(where.pos("equations", "inline", kind, state.name),
+                         f"the {what} of '{state.name}' must be a scalar, not "
                          f"{shape_of(value)[0]}x{shape_of(value)[1]}")
             value = None
         ok = ok and value is not None
         rhs.append(value)
     for key in ode_data:
         if key not in names:
-            errors.error(where.key_pos("equations", "inline", "ode", key),
-                         f"'{key}' in ode is not a differential state{did_you_mean(key, names)}")
+            errors.error(where.key_pos("equations", "inline", kind, key),
+                         f"'{key}' in {kind} is not a differential state"
+                         f"{did_you_mean(key, names)}")
             ok = False
     return ca.vertcat(*rhs) if ok and rhs else (scope["x"] * 0 if ok else None)
 

@@ -40,7 +40,7 @@ class Model:
     x: Any
     z: Any
     u: Any
-    ode: Any
+    ode: Any  # dx/dt; for a discrete model the next state x_{k+1}
     alg: Any
     output_exprs: Mapping[str, Any]
     constants: Mapping[str, Any]
@@ -51,6 +51,7 @@ class Model:
     external: str = ""  # "", "casadi_serialized" or "fmu"
     external_file: str = ""
     symbolic: Any = field(default=ca.SX)
+    discrete: bool = False  # ode is the state one interval dt later
 
     @property
     def nx(self) -> int:
@@ -212,7 +213,8 @@ class Problem:
                 unit = f" [{v.unit}]" if v.unit else ""
                 lines.append(f"  {label} {v.name}{unit}")
         for i, v in enumerate(m.states):
-            lines.append(f"  d{v.name}/dt = {m.ode[i]}")
+            lines.append(f"  {v.name}+ = {m.ode[i]}" if m.discrete else
+                         f"  d{v.name}/dt = {m.ode[i]}")
         for i in range(m.nz):
             lines.append(f"  0 = {m.alg[i]}")
         for name, expr in m.output_exprs.items():

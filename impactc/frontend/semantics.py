@@ -73,7 +73,7 @@ def build_problem(validated: ValidatedInput) -> Problem:
     problem = Problem(
         name=data["name"], description=data.get("description", ""), file=src.file, model=model,
         parameters=parameters, horizon=horizon, initial_guess=guesses,
-        objective=_objective(src, data, scope, errors),
+        objective=_objective(src, data, scope, model.discrete, errors),
         constraints=_constraints(src, data, scope, model, horizon, T, errors),
         method=method, solver=_solver(src, data, errors),
         export=tuple(data.get("export", DEFAULT_TARGETS)), t=t, T=T,
@@ -275,11 +275,15 @@ def _report(src: Source, path: JsonPath, err: ExprError, errors: Collector) -> N
         errors.error(src.char_pos(path, problem.offset), problem.message)
 
 
-def _objective(src: Source, data: dict, scope: dict[str, Any],
+def _objective(src: Source, data: dict, scope: dict[str, Any], discrete: bool,
                errors: Collector) -> tuple[Term, ...]:
     terms = []
     for kind, text in (data.get("objective") or {}).items():
         path = ("objective", kind)
+        if kind == "integral" and discrete:
+            errors.error(src.key_pos(path), "a discrete model has no integral: use 'sum' "
+                         "(times dt for a Riemann sum)")
+            continue
         try:
             expr = parse_expression(str(text), scope)
         except ExprError as err:
@@ -426,6 +430,9 @@ def _method(src: Source, data: dict, model_data: dict, errors: Collector) -> Met
     spec = data["method"]
     has_alg = bool(model_data.get("algebraic_states"))
     kind = spec.get("type", "multiple_shooting")
+    inline = (model_data.get("equations") or {}).get("inline")
+    if isinstance(inline, dict) and "discrete" in inline:
+        return _discrete_method(src, spec, kind, errors)
     integrator = spec.get("integrator", "collocation" if has_alg else "rk4")
     if has_alg and kind != "direct_collocation" and integrator != "collocation":
         errors.error(src.pos(("method", "integrator")),
@@ -449,6 +456,22 @@ def _method(src: Source, data: dict, model_data: dict, errors: Collector) -> Met
                          f"of {limit:,d} ({limits.LIFT})")
     return Method(type=kind, N=N, integrator=integrator, steps=steps,
                   degree=spec.get("degree", 3), scheme=spec.get("scheme", "radau"))
+
+
+def _discrete_method(src: Source, spec: dict, kind: str, errors: Collector) -> Method:
+    """A discrete model is its own integrator: one step per interval."""
+    if kind == "direct_collocation":
+        errors.error(src.pos(("method", "type")), "a discrete model has no collocation: use "
+                     "multiple_shooting or single_shooting")
+    for key in ("integrator", "steps", "degree", "scheme"):
+        if key in spec:
+            errors.error(src.key_pos(("method", key)), f"a discrete model steps once per "
+                         f"interval by its own equations: '{key}' does not apply")
+    N = spec["N"]
+    if limits.over(N, limits.MAX_INTERVALS):
+        errors.error(src.pos(("method", "N")), f"N = {N:,d} is above impactc's limit "
+                     f"of {limits.MAX_INTERVALS:,d} ({limits.LIFT})")
+    return Method(type=kind, N=N, integrator="discrete")
 
 
 def _solver(src: Source, data: dict, errors: Collector) -> SolverConfig:

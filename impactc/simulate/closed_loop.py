@@ -123,7 +123,16 @@ def model_plant(nlp: Nlp, sample_time: float, substeps: int = PLANT_SUBSTEPS) ->
     ps = [ca.vec(p.symbol) for p in problem.parameters]
     f = ca.Function("f", [model.x, model.u, ca.vertcat(model.symbolic(0, 1), *ps),
                           problem.t, problem.T], [model.ode])
+    if model.discrete:  # its equations are the plant: one step per sample time T/N
+        return _discrete_plant(f, nlp.problem.nominal_T, nlp.stage_index[:, 0])
     return _rk4_plant(f, sample_time, substeps, nlp)
+
+
+def _discrete_plant(f: ca.Function, T: float, stage0: np.ndarray) -> Plant:
+    def plant(xv: np.ndarray, uv: np.ndarray, p: np.ndarray, _: float) -> np.ndarray:
+        ps = p[stage0] if stage0.size else np.zeros(0)
+        return np.array(f(xv, uv, ps, 0.0, T)).ravel()
+    return plant
 
 
 def _rk4(f: ca.Function, dt: float, substeps: int, T: float) -> ca.Function:
@@ -189,6 +198,8 @@ def file_plant(path: str, nlp: Nlp, sample_time: float) -> Plant:
     default = np.concatenate(values) if values else np.zeros(0)
     f = ca.Function("f", [model.x, model.u, ca.vertcat(symbolic(0, 1), *params.values()), t, T],
                     [model.ode])
+    if model.discrete:
+        return lambda xv, uv, p, T: np.array(f(xv, uv, default, 0.0, T)).ravel()
     step = _rk4(f, sample_time, PLANT_SUBSTEPS, 0.0)
     return lambda xv, uv, p, T: np.array(step(xv, uv, default)).ravel()
 

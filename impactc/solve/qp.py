@@ -27,7 +27,8 @@ def nonlinear_terms(problem: Problem) -> list[Diagnostic]:
     for i, state in enumerate(model.states):
         if not ca.is_linear(model.ode[i], v):
             found.append(Diagnostic(_at(model.ode_positions, i, here),
-                                    f"the ODE of '{state.name}' is nonlinear: {model.ode[i]}"))
+                                    f"the {'next state' if model.discrete else 'ODE'} of "
+                                    f"'{state.name}' is nonlinear: {model.ode[i]}"))
     for i in range(model.nz):
         if not ca.is_linear(model.alg[i], v):
             found.append(Diagnostic(_at(model.alg_positions, i, here),

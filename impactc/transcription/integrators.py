@@ -39,6 +39,14 @@ def explicit(stage: Stage, N: int, steps: int, scheme: str) -> ca.Function:
                        ["x0", "u", "z0", "ps", "t0", "T"], ["xf", "qf", "zf"])
 
 
+def discrete(stage: Stage) -> ca.Function:
+    """A discrete-time model: the next state is the model's equation itself."""
+    x0, u, z0, ps, t0, T = stage.fresh_inputs()
+    x_next, _, quad = stage.rhs(x0, u, z0, ps, t0, T)
+    return ca.Function("integrator", [x0, u, z0, ps, t0, T], [x_next, quad * 0, z0],
+                       ["x0", "u", "z0", "ps", "t0", "T"], ["xf", "qf", "zf"])
+
+
 def collocation_equations(stage: Stage, degree: int, scheme: str) -> Callable[..., Any]:
     """The collocation conditions of one step of length h, from x0 over the points' X, Z.
 

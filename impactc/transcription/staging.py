@@ -39,6 +39,8 @@ def shooting_interval(stage: Stage, method: Method) -> Interval:
     if method.integrator == "collocation":
         integrator = integrators.collocation(stage, method.N, method.steps, method.degree,
                                              method.scheme)
+    elif method.integrator == "discrete":
+        integrator = integrators.discrete(stage)
     else:
         integrator = integrators.explicit(stage, method.N, method.steps, method.integrator)
 
