@@ -1,6 +1,8 @@
 # yaml-language-server: $schema=../schemas/impactc.schema.json
 # Two masses coupled by springs, the force on the second, as a discrete-time model: the next
-# state after one interval dt (semi-implicit Euler), driven from rest at 1 m back to 0.
+# state after one interval dt (semi-implicit Euler), driven from rest at 1 m back to 0; the
+# force's rate is penalized and bounded with previous(F), its value on the previous interval
+# (at k = 0 the parameter u_prev: the force applied last).
 impactc: 1
 name: mass_spring
 description: Discrete-time chain of two masses and springs
@@ -32,12 +34,13 @@ horizon:
   T: 4.0
 
 objective:
-  sum: dt*(sumsqr(x) + 0.1*F**2)
+  sum: dt*(sumsqr(x) + 0.1*F**2) + 0.5*(F - previous(F))**2
   terminal: 10*sumsqr(x)
 
 constraints:
   - {at: t0, expr: x == x_0}
   - expr: -2 <= F <= 2
+  - expr: -0.2 <= F - previous(F) <= 0.2
 
 method:
   type: multiple_shooting

@@ -30,6 +30,9 @@ class Ocp:
     integral: Fn | None = None  # (x, u, z, t)
     stage_sum: Fn | None = None  # (x, u, z, k)
     discrete: Fn | None = None  # (x, u, h) -> the next state: a discrete model, no ode
+    rate_cost: Fn | None = None  # (u, u_previous) summed over k = 0..N-1, u_{-1} = u_prev
+    rate_bounds: tuple[float, float] | None = None  # lo <= u_k - u_{k-1} <= hi, k = 0..N-1
+    u_prev: Any = 0.0
     stage_sum_h: Fn | None = None  # (x, u, h): a sum term with the interval length h = T/N
     terminal: Fn | None = None  # (x, T)
     x0: Any = None  # x(0) == x0
@@ -145,6 +148,12 @@ def solve(ocp: Ocp, method: str = "rk4", steps: int = 1, degree: int = 3,
             J += ocp.stage_sum(X[:, k], U[:, k], None, k)
         if ocp.stage_sum_h:
             J += ocp.stage_sum_h(X[:, k], U[:, k], h)
+        previous = U[:, k - 1] if k > 0 else ocp.u_prev
+        if ocp.rate_cost:
+            J += ocp.rate_cost(U[:, k], previous)
+        if ocp.rate_bounds:
+            opti.subject_to(opti.bounded(ocp.rate_bounds[0], U[:, k] - previous,
+                                         ocp.rate_bounds[1]))
     if ocp.terminal:
         J += ocp.terminal(X[:, N], T)
     if ocp.x0 is not None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -20,10 +21,16 @@ from test_transcription import (
 )
 
 from impactc.errors import ProblemError
+from impactc.export.build import build
 from impactc.frontend.overrides import Overrides
 from impactc.frontend.problem import SolverConfig
 from impactc.pipeline import compile_nlp
-from impactc.simulate.closed_loop import CasadiController, model_plant, simulate
+from impactc.simulate.closed_loop import (
+    CasadiController,
+    CompiledController,
+    model_plant,
+    simulate,
+)
 from impactc.solve.solver import Solver
 
 from conftest import ROOT, run_cli
@@ -201,3 +208,85 @@ def diagnostics_of_overridden(path: Path, **overrides) -> list[str]:
     with pytest.raises(ProblemError) as err:
         compile_nlp(path, Overrides(**overrides))
     return [str(d) for d in err.value.diagnostics]
+
+
+# -- input rates: previous() -------------------------------------------------------------------
+
+RATE = "  integral: (x - x_s).T @ Q @ (x - x_s) + R*(v - u_s)**2"
+
+
+@pytest.mark.parametrize("method", ["multiple_shooting", "direct_collocation"])
+@pytest.mark.parametrize("u_prev", [None, 2.0])
+def test_an_input_rate_penalty_and_bound_match_the_reference(tmp_path: Path, method: str,
+                                                             u_prev: float | None) -> None:
+    path = edited(tmp_path, "motor", (RATE, RATE + "\n  sum: 0.05*(v - previous(v))**2"),
+                  ("constraints:", "constraints:\n  - expr: -1.5 <= v - previous(u) <= 1.5"))
+    nlp = compile_nlp(path, Overrides(method=method, N=20, parameters={} if u_prev is None else
+                                      {"u_prev": u_prev}))
+    result = Solver(nlp, SolverConfig("ipopt")).solve()
+    assert result.success, result.status
+    ocp = dataclasses.replace(motor(20), rate_cost=lambda u, up: 0.05 * (u - up) ** 2,
+                              rate_bounds=(-1.5, 1.5), u_prev=u_prev or 0.0)
+    expected, _, _ = ref.solve(ocp, method="collocation" if method != "multiple_shooting"
+                               else "rk4")
+    assert_same_objective(result.objective, expected)
+    steps = np.diff(np.concatenate([[u_prev or 0.0], result.U[0]]))
+    assert np.max(np.abs(steps)) == pytest.approx(1.5, abs=1e-7)  # the bound is active
+
+
+def test_the_exported_solver_takes_previous_as_a_stage_state(tmp_path: Path) -> None:
+    nlp, result = solve_file(ROOT / "problems" / "mass_spring.yaml", solver="impactc_sqp")
+    expected, _, _ = ref.solve(mass_spring())
+    assert_same_objective(result.objective, expected)
+    stages = nlp.stages
+    assert all(stages.stage(k).block("up") is not None for k in range(nlp.N + 1))
+
+
+def test_simulate_keeps_u_prev_at_what_was_applied() -> None:
+    nlp = compile_nlp(ROOT / "problems" / "mass_spring.yaml", Overrides())
+    p = nlp.p_default.copy()
+    result = simulate(nlp, 12, CasadiController(nlp, p), model_plant(nlp, 0.1), p)
+    rates = np.diff(np.concatenate([[0.0], result.U[0]]))
+    assert np.all(np.abs(rates) <= 0.2 + 1e-7)
+    # with u_prev left at 0, every force would stay within 0.2 of 0
+    assert np.max(np.abs(result.U[0])) > 0.5
+
+
+def test_bad_uses_of_previous_are_positioned_errors(tmp_path: Path) -> None:
+    path = edited(tmp_path, "mass_spring", ("  terminal: 10*sumsqr(x)",
+                                            "  terminal: 10*sumsqr(x) + previous(F)"),
+                  ("  - {at: t0, expr: x == x_0}", "  - {at: t0, expr: x == x_0}\n"
+                   "  - {at: tf, expr: previous(F) == 0}\n  - expr: previous(p1) <= 3"))
+    text = path.read_text().splitlines()
+
+    def at(prefix: str) -> str:
+        return f"mass_spring.yaml:{next(n for n, t in enumerate(text, 1) if t.startswith(prefix))}:"
+    messages = diagnostics_of(path)
+    assert any(at("  terminal:") in m and "sum terms and path constraints only" in m
+               for m in messages), messages
+    assert any(at("  - {at: tf") in m and "sum terms and path constraints only" in m
+               for m in messages), messages
+    assert any(at("  - expr: previous(p1)") in m and "takes one control by name (F)" in m
+               for m in messages), messages
+
+
+def test_u_prev_is_a_name_previous_owns(tmp_path: Path) -> None:
+    path = edited(tmp_path, "mass_spring", ("parameters:", "parameters:\n  u_prev: {value: 1}"))
+    messages = diagnostics_of(path)
+    line = path.read_text().splitlines().index("  u_prev: {value: 1}") + 1
+    assert any(f"mass_spring.yaml:{line}:3:" in m and "give yours another name" in m
+               for m in messages), messages
+    result = run_cli("solve", "problems/motor.yaml", "--set", "u_prev=1")
+    assert result.returncode == 2 and "the problem has no previous()" in result.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_the_c_api_takes_u_prev_and_simulate_keeps_it(tmp_path: Path) -> None:
+    nlp = compile_nlp(ROOT / "problems" / "mass_spring.yaml", Overrides())
+    folder = build(nlp, tmp_path / "mass_spring", "mass_spring.yaml").directory
+    p = nlp.p_default.copy()
+    runs = [simulate(nlp, 15, controller, model_plant(nlp, 0.1), p) for controller in
+            (CasadiController(nlp, p.copy()), CompiledController(folder, nlp, p.copy()))]
+    np.testing.assert_allclose(runs[1].U, runs[0].U, rtol=1e-7, atol=1e-8)
+    assert np.max(np.abs(runs[1].U)) > 0.5

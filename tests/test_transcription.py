@@ -167,7 +167,8 @@ def mass_spring(N: int = 40) -> ref.Ocp:
     return ref.Ocp(
         nx=4, nu=1, N=N, T=4.0, ode=None, discrete=mass_spring_step,
         stage_sum_h=lambda x, u, h: h * (ca.sumsqr(x) + 0.1 * u ** 2),
-        terminal=lambda x, T: 10 * ca.sumsqr(x), x0=[1, 0, 1, 0], u_bounds=(-2, 2))
+        terminal=lambda x, T: 10 * ca.sumsqr(x), x0=[1, 0, 1, 0], u_bounds=(-2, 2),
+        rate_cost=lambda u, previous: 0.5 * (u - previous) ** 2, rate_bounds=(-0.2, 0.2))
 
 
 def chain_ode(x, u):

@@ -63,6 +63,11 @@ FUNCTIONS: dict[str, tuple[Callable[..., Any], int | None]] = {
 
 CONSTANTS: dict[str, float] = {"pi": math.pi, "inf": math.inf}
 
+# previous(NAME): a control on the previous interval. A scope that allows it maps this key (no
+# identifier can be it) to {control name or "u": its previous value}.
+PREVIOUS = "previous()"
+PREVIOUS_WHERE = "previous() is allowed in sum terms and path constraints only"
+
 _BINOPS: dict[type, tuple[str, Callable[[Any, Any], Any]]] = {
     ast.Add: ("+", lambda a, b: a + b), ast.Sub: ("-", lambda a, b: a - b),
     ast.Mult: ("*", lambda a, b: a * b), ast.Div: ("/", lambda a, b: a / b),
@@ -215,6 +220,8 @@ class _Parser:
         if not isinstance(node.func, ast.Name):
             return "only the functions of the expression language can be called"
         name = node.func.id
+        if name == "previous":
+            return self._previous_refusal(node)
         if name not in FUNCTIONS:
             if name.startswith("__"):
                 return f"the name '{name}' is not allowed (names starting with '__' are reserved)"
@@ -227,6 +234,16 @@ class _Parser:
                    f"got {len(node.args)}"
         if arity is None and not node.args:
             return f"{name}() needs at least one argument"
+        return None
+
+    def _previous_refusal(self, node: ast.Call) -> str | None:
+        controls = self.scope.get(PREVIOUS)
+        if controls is None:
+            return PREVIOUS_WHERE
+        if node.keywords or len(node.args) != 1 or not isinstance(node.args[0], ast.Name) or \
+                node.args[0].id not in controls:
+            names = ", ".join(name for name in controls if name != "u")
+            return f"previous() takes one control by name ({names}) or u, the stacked controls"
         return None
 
     # -- translation to CasADi --
@@ -300,6 +317,10 @@ class _Parser:
 
     def _call(self, node: ast.Call) -> Any:
         assert isinstance(node.func, ast.Name)
+        if node.func.id == "previous":
+            argument = node.args[0]
+            assert isinstance(argument, ast.Name)
+            return self.scope[PREVIOUS][argument.id]
         function = FUNCTIONS[node.func.id][0]
         args = [self.build(a) for a in node.args]
         return function(*args)

@@ -15,6 +15,7 @@ import jsonschema
 
 from impactc.diagnostics import did_you_mean
 from impactc.errors import UsageError
+from impactc.frontend.problem import U_PREV
 from impactc.frontend.schema import schema
 from impactc.frontend.source import Source
 from impactc.frontend.validation import ValidatedInput
@@ -112,8 +113,11 @@ def apply_parameters(validated: ValidatedInput, values: dict[str, Any]) -> Valid
     model_data = copy.deepcopy(validated.model_data)
     problem_params = data.get("parameters") or {}
     model_params = {p["name"]: p for p in model_data.get("parameters") or []}
+    created = {}
     for name, value in values.items():
-        if name in problem_params:
+        if name == U_PREV and name not in problem_params and name not in model_params:
+            created[name] = value  # checked where previous() creates it
+        elif name in problem_params:
             problem_params[name]["value"] = value
         elif name in model_params:
             model_params[name]["value"] = value
@@ -129,4 +133,4 @@ def apply_parameters(validated: ValidatedInput, values: dict[str, Any]) -> Valid
         model_source = Source(validated.model_where.source.file, model_data,
                               validated.model_where.source.nodes)
         where = type(validated.model_where)(model_source, ())
-    return ValidatedInput(source, model_data, where)
+    return ValidatedInput(source, model_data, where, created)

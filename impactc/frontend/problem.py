@@ -152,6 +152,9 @@ class SolverConfig:
     position: Position | None = None
 
 
+U_PREV = "u_prev"  # the parameter previous(u) takes at k = 0
+
+
 @dataclass(frozen=True)
 class Problem:
     name: str
@@ -172,6 +175,9 @@ class Problem:
     source_hash: str = ""
     warnings: tuple[Diagnostic, ...] = ()  # printed by the command line before any result
     inputs: tuple[str, ...] = ()  # every file the problem was read from, as the user named it
+    # previous(u) in sum terms and path constraints: the IR's symbol for the controls of the
+    # previous interval (at k = 0 the parameter U_PREV, the control applied last); None if unused
+    previous: Any = None
 
     def parameter(self, name: str) -> Parameter:
         return next(p for p in self.parameters if p.name == name)

@@ -16,9 +16,10 @@ import casadi as ca
 import numpy as np
 
 from impactc.diagnostics import did_you_mean
-from impactc.errors import Collector
+from impactc.errors import Collector, UsageError
 from impactc.frontend import limits
 from impactc.frontend.expressions import (
+    PREVIOUS,
     ExprError,
     Relation,
     parse_expression,
@@ -29,6 +30,7 @@ from impactc.frontend.guesses import initial_guesses
 from impactc.frontend.identifiers import identifier_problem
 from impactc.frontend.model import build_model, declared_names, model_parameters, time_names
 from impactc.frontend.problem import (
+    U_PREV,
     Constraint,
     Horizon,
     Method,
@@ -65,7 +67,20 @@ def build_problem(validated: ValidatedInput) -> Problem:
     assert model is not None
     _warn_shadowing(validated.model_where, model_names, errors)
     scope = _problem_scope(model, param_symbols, time)
+    previous = symbolic.sym("previous_u", model.nu)
+    with_previous = {**scope, PREVIOUS: {"u": previous, **{v.name: previous[i] for i, v in
+                                                           enumerate(model.controls)}}}
     horizon = _horizon(src, data, parameters, errors)
+    objective = _objective(src, data, scope, with_previous, model.discrete, errors)
+    constraints = _constraints(src, data, scope, with_previous, model, horizon, T, previous,
+                               errors)
+    uses_previous = model.nu > 0 and any(ca.depends_on(e, previous) for e in
+                        [t.expr for t in objective] + [c.expr for c in constraints])
+    if uses_previous:
+        parameters = _with_u_prev(src, data, model, parameters, symbolic,
+                                  validated.created_values.get(U_PREV), errors)
+    elif U_PREV in validated.created_values:
+        raise UsageError(f"--set: unknown parameter '{U_PREV}': the problem has no previous()")
     guesses, T_guess = initial_guesses(src, data, model, parameters, time, horizon, method.N,
                                        errors)
     if T_guess is not None and horizon.kind == "free":
@@ -73,12 +88,11 @@ def build_problem(validated: ValidatedInput) -> Problem:
     problem = Problem(
         name=data["name"], description=data.get("description", ""), file=src.file, model=model,
         parameters=parameters, horizon=horizon, initial_guess=guesses,
-        objective=_objective(src, data, scope, model.discrete, errors),
-        constraints=_constraints(src, data, scope, model, horizon, T, errors),
+        objective=objective, constraints=constraints,
         method=method, solver=_solver(src, data, errors),
         export=tuple(data.get("export", DEFAULT_TARGETS)), t=t, T=T,
         source_hash=_hash(validated), warnings=tuple(errors.warnings),
-        inputs=_inputs(validated))
+        inputs=_inputs(validated), previous=previous if uses_previous else None)
     errors.raise_if_errors()
     return _with_x_current(problem)
 
@@ -275,8 +289,34 @@ def _report(src: Source, path: JsonPath, err: ExprError, errors: Collector) -> N
         errors.error(src.char_pos(path, problem.offset), problem.message)
 
 
-def _objective(src: Source, data: dict, scope: dict[str, Any], discrete: bool,
-               errors: Collector) -> tuple[Term, ...]:
+def _with_u_prev(src: Source, data: dict, model: Model, parameters: tuple[Parameter, ...],
+                 symbolic: Any, given: Any, errors: Collector) -> tuple[Parameter, ...]:
+    """previous() at k = 0 is the control applied last: the parameter U_PREV (0 by default),
+    which the command line, the C API and `impactc simulate` set."""
+    taken = {p.name for p in parameters} | {v.name for v in model.states + model.controls +
+                                            model.algebraic + model.outputs}
+    if U_PREV in taken:
+        declared = U_PREV in (data.get("parameters") or {})
+        errors.error(src.key_pos(("parameters", U_PREV)) if declared else src.pos(("name",)),
+                     f"'{U_PREV}' is the parameter previous() creates (the control applied "
+                     "before the horizon): give yours another name")
+        return parameters
+    nu = model.nu
+    value = np.zeros((1, nu))
+    if given is not None:
+        array = np.asarray(given, dtype=float) if _as_array(given) is not None else None
+        if array is None or array.size != nu or not np.all(np.isfinite(array)):
+            raise UsageError(f"--set {U_PREV}: the control applied last has {nu} finite "
+                             f"number{'s' if nu > 1 else ''}")
+        value = array.reshape(1, nu)
+    return parameters + (Parameter(U_PREV, (nu, 1), value, "",
+                                   symbolic.sym(U_PREV, nu), "",
+                                   "the control applied before the horizon "
+                                   "(previous(u) at k = 0)"),)
+
+
+def _objective(src: Source, data: dict, scope: dict[str, Any], with_previous: dict[str, Any],
+               discrete: bool, errors: Collector) -> tuple[Term, ...]:
     terms = []
     for kind, text in (data.get("objective") or {}).items():
         path = ("objective", kind)
@@ -285,7 +325,7 @@ def _objective(src: Source, data: dict, scope: dict[str, Any], discrete: bool,
                          "(times dt for a Riemann sum)")
             continue
         try:
-            expr = parse_expression(str(text), scope)
+            expr = parse_expression(str(text), with_previous if kind == "sum" else scope)
         except ExprError as err:
             _report(src, path, err, errors)
             continue
@@ -300,14 +340,17 @@ def _objective(src: Source, data: dict, scope: dict[str, Any], discrete: bool,
 
 # -- constraints --
 
-def _constraints(src: Source, data: dict, scope: dict[str, Any], model: Model,
-                 horizon: Horizon, T: Any, errors: Collector) -> tuple[Constraint, ...]:
-    decision = [model.x, model.u, model.z, scope["t"]] + ([T] if horizon.kind == "free" else [])
+def _constraints(src: Source, data: dict, scope: dict[str, Any], with_previous: dict[str, Any],
+                 model: Model, horizon: Horizon, T: Any, previous: Any,
+                 errors: Collector) -> tuple[Constraint, ...]:
+    decision = [model.x, model.u, model.z, previous, scope["t"]] + \
+        ([T] if horizon.kind == "free" else [])
     result: list[Constraint] = []
     for i, spec in enumerate(data.get("constraints") or []):
         path = ("constraints", i, "expr")
+        path_constraint = spec.get("at", "path") == "path"
         try:
-            relation = parse_relation(spec["expr"], scope)
+            relation = parse_relation(spec["expr"], with_previous if path_constraint else scope)
         except ExprError as err:
             _report(src, path, err, errors)
             continue

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from impactc.diagnostics import Diagnostic
 from impactc.errors import Collector, ProblemError
@@ -19,6 +21,8 @@ class ValidatedInput:
     source: Source
     model_data: dict
     model_where: ModelSource
+    # --set values for the parameters impactc creates itself (u_prev), which no file declares
+    created_values: Mapping[str, Any] = field(default_factory=dict)
 
 
 def validate(source: Source) -> ValidatedInput:

@@ -28,6 +28,7 @@ from impactc.errors import Collector, ProblemError, UsageError
 from impactc.export.render import class_name
 from impactc.frontend.external_models import symbolic_type
 from impactc.frontend.model import build_model, time_names
+from impactc.frontend.problem import U_PREV
 from impactc.frontend.schema import check_against_schema
 from impactc.frontend.source import ModelSource, load_source
 from impactc.solve.solver import Solver, SolveResult
@@ -338,6 +339,8 @@ def simulate(nlp: Nlp, steps: int, controller: Any, plant: Plant, p: np.ndarray,
         if disturbance is not None and t >= disturbance[1] - 1e-12:
             applied = applied + disturbance[0]
         x = plant(x, applied, p, controller.horizon)
+        if problem.previous is not None:  # previous(u) at the next solve: what was applied
+            controller.set_parameter(U_PREV, np.array(u, dtype=float))
         X.append(x)
         U.append(np.array(u, dtype=float))
         for name in scheduled:

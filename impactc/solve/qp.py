@@ -20,7 +20,8 @@ def nonlinear_terms(problem: Problem) -> list[Diagnostic]:
     if model.symbolic is not ca.SX:
         return [Diagnostic(here, f"the model's equations come from an external "
                                  f"{model.external} and are not known to be linear")]
-    v = ca.vertcat(model.x, model.u, model.z)
+    v = ca.vertcat(model.x, model.u, model.z,
+                   *([problem.previous] if problem.previous is not None else []))
     found = []
     if problem.horizon.kind == "free":
         found.append(Diagnostic(here, "a free end time T makes the problem nonlinear"))

@@ -45,9 +45,17 @@ class Stage:
         return [sym.sym(n, s.shape[0]) for n, s in zip(("x", "u", "z", "ps", "t", "T"),
                                                        self.inputs(), strict=True)]
 
+    @property
+    def previous(self) -> Any:
+        """The symbol of previous(u), or an empty one when the problem has none."""
+        p = self.problem
+        return p.previous if p.previous is not None else self.symbolic.sym("previous_u", 0)
+
     def function(self, name: str, outputs: list[Any]) -> ca.Function:
-        return ca.Function(name, self.inputs(), outputs,
-                           ["x", "u", "z", "ps", "t", "T"], [f"o{i}" for i in range(len(outputs))])
+        """IR 1 expressions at one point: (x, u, z, ps, t, T, u_previous) -> outputs."""
+        return ca.Function(name, self.inputs() + [self.previous], outputs,
+                           ["x", "u", "z", "ps", "t", "T", "up"],
+                           [f"o{i}" for i in range(len(outputs))])
 
 
 def make_stage(problem: Problem) -> Stage:

@@ -16,7 +16,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from impactc.frontend.problem import Constraint, Method, Problem
+from impactc.frontend.problem import U_PREV, Constraint, Method, Problem
 from impactc.transcription import integrators
 from impactc.transcription.stageform import Block, StageClass, StageOcp
 from impactc.transcription.stages import Stage, make_stage, parameter_layout
@@ -195,8 +195,11 @@ class ClassBuilder:
 
     def build(self, name: str, place: Placement) -> StageClass:
         p, m, sym = self.problem, self.problem.model, self.symbolic
-        free = p.horizon.kind == "free"
-        x_blocks = _layout([("x", (m.nx,))] + ([("T", (1,))] if free else []))
+        free, carries_u = p.horizon.kind == "free", p.previous is not None
+        # previous(u) is a state of the stage form, up_{k+1} = u_k (so that every stage still
+        # couples to its neighbour through x only); a free T is a state with zero dynamics
+        x_blocks = _layout([("x", (m.nx,))] + ([("up", (m.nu,))] if carries_u else []) +
+                           ([("T", (1,))] if free else []))
         u_spec = [] if place.last else [("u", (m.nu,)), ("z", (m.nz,))] + \
             list(self.interval.blocks) + ([("z_next", (m.nz,))] if place.interval_end and
                                           m.nz else [])
@@ -209,6 +212,7 @@ class ClassBuilder:
         params = ps[: self.nps0]
         T = self._horizon(params, get)
         xk, uk, zk = get("x"), get("u", (m.nu,)), get("z", (m.nz,))
+        upk = get("up", (self.stage.previous.shape[0],))
         rows, cost = _Rows(), ca.DM(0)
         bounds = _Bounds(nx, nu, sym)
         t = ps[-1] * T
@@ -216,7 +220,7 @@ class ClassBuilder:
         if not place.last:
             local = {kind: get(kind) for kind, _ in self.interval.blocks}
             x_end, quad, residual = self.interval.step(xk, uk, zk, local, params, t, T)
-            x_next = ca.vertcat(x_end, T) if free else x_end
+            x_next = ca.vertcat(x_end, *([uk] if carries_u else []), *([T] if free else []))
             if any(term.kind == "integral" for term in p.objective):
                 cost = cost + quad
             rows.add(residual, ca.DM.zeros(residual.shape[0]),
@@ -224,20 +228,26 @@ class ClassBuilder:
         here = {"x": "x", "u": "u", "z": "z"}
         if m.nz and not place.last:
             self._add_alg(rows, xk, uk, zk, params, t, T)
-        cost = cost + self._terms(place, xk, uk, zk, params, t, T, nxt=False)
+        cost = cost + self._terms(place, xk, uk, zk, params, t, T, upk, nxt=False)
         for i in place.here:
-            self._constraint(i, rows, bounds, get, here, xk, uk, zk, params, t, T)
+            self._constraint(i, rows, bounds, get, here, xk, uk, zk, params, t, T, upk)
         if place.interval_end:
             params_N = ps[self.nps0: 2 * self.nps0]
             z_N = get("z_next", (m.nz,))
             if m.nz:
                 self._add_alg(rows, x_end, uk, z_N, params_N, T, T)
-            cost = cost + self._terms(place, x_end, uk, z_N, params_N, T, T, nxt=True)
+            # at grid point N the control keeps the last interval's value, and so does
+            # previous(u): the rate there is zero
+            cost = cost + self._terms(place, x_end, uk, z_N, params_N, T, T, uk, nxt=True)
             for i in place.next:
                 self._constraint(i, rows, bounds, get, {"u": "u", "z": "z_next"}, x_end, uk,
-                                 z_N, params_N, T, T)
+                                 z_N, params_N, T, T, uk)
         if free and place.first:
             bounds.set("T", 0, p.horizon.min, p.horizon.max, x_blocks, u_blocks)
+        if carries_u and place.first:
+            u_prev = self._parameter(params, U_PREV)
+            for i in range(m.nu):
+                bounds.set("up", i, u_prev[i], u_prev[i], x_blocks, u_blocks)
         g = ca.vertcat(sym(0, 1), *rows.exprs)
         lg = ca.vertcat(ca.DM(0, 1), *rows.lower)
         ug = ca.vertcat(ca.DM(0, 1), *rows.upper)
@@ -260,14 +270,21 @@ class ClassBuilder:
             return ca.DM(h.value)
         if h.kind == "free":
             return get("T")
+        return self._parameter(params, h.parameter)[0]
+
+    def _parameter(self, params: Any, name: str) -> Any:
+        """A parameter's entries in the stage parameter vector."""
         names = [q.name for q in self.problem.parameters]
-        offset = sum(q.size for q in self.problem.parameters[: names.index(h.parameter)])
-        return params[offset]
+        index = names.index(name)
+        offset = sum(q.size for q in self.problem.parameters[:index])
+        return params[offset: offset + self.problem.parameters[index].size]
 
     def _point(self, name: str, exprs: list[Any], x: Any, u: Any, z: Any, params: Any, t: Any,
-               T: Any) -> list[Any]:
-        """IR 1 expressions evaluated at one grid point."""
-        out = self.stage.function(name, exprs)(x, u, z, params, t, T)
+               T: Any, up: Any = None) -> list[Any]:
+        """IR 1 expressions evaluated at one grid point (``up``: previous(u) there)."""
+        if up is None:
+            up = ca.DM.zeros(self.stage.previous.shape[0])
+        out = self.stage.function(name, exprs)(x, u, z, params, t, T, up)
         return list(out) if isinstance(out, (list, tuple)) else [out]
 
     def _add_alg(self, rows: _Rows, x: Any, u: Any, z: Any, params: Any, t: Any,
@@ -277,7 +294,7 @@ class ClassBuilder:
         rows.add(alg, ca.DM.zeros(nz), ca.DM.zeros(nz), True, "alg")
 
     def _terms(self, place: Placement, x: Any, u: Any, z: Any, params: Any, t: Any, T: Any,
-               nxt: bool) -> Any:
+               up: Any, nxt: bool) -> Any:
         m, total = self.problem.model, ca.DM(0)
         for term in self.problem.objective:
             needs_interval = Placer._depends(term.expr, m.u) or Placer._depends(term.expr, m.z)
@@ -288,12 +305,13 @@ class ClassBuilder:
                 or (nxt and needs_interval),
             }.get(term.kind, False)
             if applies:
-                total = total + self._point(term.kind, [term.expr], x, u, z, params, t, T)[0]
+                total = total + self._point(term.kind, [term.expr], x, u, z, params, t, T,
+                                            up)[0]
         return total
 
     def _constraint(self, i: int, rows: _Rows, bounds: _Bounds, get: _Getter,
                     targets: dict[str, str], x: Any, u: Any, z: Any, params: Any, t: Any,
-                    T: Any) -> None:
+                    T: Any, up: Any) -> None:
         c = self.problem.constraints[i]
         T_bound = ca.DM(0) if self.problem.horizon.kind == "free" else T
         zeros = [ca.DM.zeros(v.shape) for v in (x, u, z)]
@@ -303,7 +321,7 @@ class ClassBuilder:
             for j, (kind, index) in enumerate(placed):
                 bounds.set(kind, index, lower[j], upper[j], get.x_blocks, get.u_blocks)
             return
-        (expr,) = self._point("c", [c.expr], x, u, z, params, t, T)
+        (expr,) = self._point("c", [c.expr], x, u, z, params, t, T, up)
         rows.add(expr, lower, upper, c.equality, c.text)
 
     def _bound_targets(self, c: Constraint, targets: dict[str, str],
@@ -411,7 +429,7 @@ def _stage_guess(problem: Problem, c: StageClass, k: int, X: np.ndarray, U: np.n
     N = X.shape[1] - 1
     x, u = np.zeros(c.nx), np.zeros(c.nu)
     mid = (X[:, k] + X[:, min(k + 1, N)]) / 2  # collocation points start mid-interval
-    values = {"x": X[:, k], "T": np.array([problem.horizon.guess]),
+    values = {"x": X[:, k], "T": np.array([problem.horizon.guess]), "up": U[:, max(k - 1, 0)],
               "u": U[:, min(k, N - 1)], "z": Z[:, k], "z_next": Z[:, N]}
     for b in c.x_blocks + c.u_blocks:
         if b.kind in values:
