@@ -33,6 +33,9 @@ class Ocp:
     rate_cost: Fn | None = None  # (u, u_previous) summed over k = 0..N-1, u_{-1} = u_prev
     rate_bounds: tuple[float, float] | None = None  # lo <= u_k - u_{k-1} <= hi, k = 0..N-1
     u_prev: Any = 0.0
+    # soft constraints (expr(x, u), lo, hi, linear, quadratic, at "path" or "tf"): slacks
+    # s >= 0 per side and grid point, lo - s <= expr <= hi + s', linear*s + quadratic*s^2 each
+    soft: list[tuple[Fn, float, float, float, float, str]] = field(default_factory=list)
     stage_sum_h: Fn | None = None  # (x, u, h): a sum term with the interval length h = T/N
     terminal: Fn | None = None  # (x, T)
     x0: Any = None  # x(0) == x0
@@ -167,6 +170,15 @@ def solve(ocp: Ocp, method: str = "rk4", steps: int = 1, degree: int = 3,
             if (k == 0 and not first) or (k == N and not last):
                 continue
             opti.subject_to(opti.bounded(lo, expr(X[:, k], U[:, min(k, N - 1)]), hi))
+    for expr, lo, hi, linear, quadratic, at in ocp.soft:
+        for k in (range(N + 1) if at == "path" else [N]):
+            e = expr(X[:, k], U[:, min(k, N - 1)])
+            for bound, sign in ((lo, 1), (hi, -1)):
+                if np.isfinite(bound):
+                    slack = opti.variable()
+                    opti.subject_to(slack >= 0)
+                    opti.subject_to(sign * (e - bound) + slack >= 0)
+                    J += linear * slack + quadratic * slack ** 2
     if ocp.x_guess:
         for k in range(N + 1):
             opti.set_initial(X[:, k], ocp.x_guess(k))

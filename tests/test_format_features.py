@@ -48,8 +48,8 @@ def edited(tmp_path: Path, name: str, *replacements: tuple[str, str]) -> Path:
 
 
 def solve_file(path: Path, solver: str = "ipopt", **overrides):
-    nlp = compile_nlp(path, Overrides(**overrides))
-    result = Solver(nlp, SolverConfig(solver)).solve()
+    nlp = compile_nlp(path, Overrides(solver=solver, **overrides))
+    result = Solver(nlp).solve()
     assert result.success, result.status
     return nlp, result
 
@@ -290,3 +290,57 @@ def test_the_c_api_takes_u_prev_and_simulate_keeps_it(tmp_path: Path) -> None:
             (CasadiController(nlp, p.copy()), CompiledController(folder, nlp, p.copy()))]
     np.testing.assert_allclose(runs[1].U, runs[0].U, rtol=1e-7, atol=1e-8)
     assert np.max(np.abs(runs[1].U)) > 0.5
+
+
+# -- soft constraints --------------------------------------------------------------------------
+
+SOFT_OMEGA = "  - {expr: omega >= -20, soft: {linear: 0.01, quadratic: 0.05}}"
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "impactc_sqp"])
+def test_a_soft_state_bound_the_optimum_violates(tmp_path: Path, solver: str) -> None:
+    path = edited(tmp_path, "motor", ("constraints:", "constraints:\n" + SOFT_OMEGA))
+    nlp, result = solve_file(path, solver=solver, N=20)
+    ocp = dataclasses.replace(motor(20), soft=[(lambda x, u: x[1], -20, np.inf, 0.01,
+                                                           0.05, "path")])
+    expected, _, _ = ref.solve(ocp)
+    assert_same_objective(result.objective, expected)
+    # the slacks are what the solution violates the bound by, and the report says so
+    violation = np.maximum(0, -20 - result.X[1])
+    assert violation.max() > 1.5
+    (report,) = result.to_json(nlp)["slacks"]
+    assert report["grid_points"] == list(range(21)) and report["constraint"] == "omega >= -20"
+    np.testing.assert_allclose(report["below"], violation, atol=1e-6)
+    assert report["above"] == [0.0] * 21  # omega >= -20 has no upper side
+    # and the objective holds their penalty: without it, the rest of the cost
+    hard = dataclasses.replace(motor(20), path=[(lambda x, u: x[1], -20, np.inf, True, True)])
+    without, _, _ = ref.solve(hard)
+    assert result.objective < without
+
+
+def test_a_soft_terminal_equality(tmp_path: Path) -> None:
+    path = edited(tmp_path, "mass_spring", ("  - {at: t0, expr: x == x_0}",
+                                            "  - {at: t0, expr: x == x_0}\n"
+                                            "  - {at: tf, expr: p1 == 0.3, soft: {quadratic: 5}}"))
+    nlp, result = solve_file(path)
+    ocp = dataclasses.replace(mass_spring(), soft=[(lambda x, u: x[0], 0.3, 0.3, 0, 5, "tf")])
+    expected, _, _ = ref.solve(ocp)
+    assert_same_objective(result.objective, expected)
+    (report,) = result.to_json(nlp)["slacks"]
+    assert report["grid_points"] == [40]
+    gap = result.X[0, -1] - 0.3
+    assert abs(gap) > 1e-3
+    assert report["above" if gap > 0 else "below"][0] == pytest.approx(abs(gap), abs=1e-7)
+
+
+def test_bad_soft_weights_are_positioned_errors(tmp_path: Path) -> None:
+    for soft, message in (("{linear: -1}", "'linear' must be >= 0, not -1"),
+                          ("{linear: 0}", "a soft constraint needs a positive weight"),
+                          ("{}", "'soft' needs at least 1 entry")):
+        path = edited(tmp_path, "motor", ("constraints:", "constraints:\n  - {expr: omega >= "
+                                          f"-20, soft: {soft}}}"))
+        result = run_cli("check", str(path))
+        line = path.read_text().splitlines().index(f"  - {{expr: omega >= -20, soft: {soft}}}")
+        assert result.returncode == 1
+        assert f"motor.yaml:{line + 1}:" in result.stderr and message in result.stderr, \
+            result.stderr

@@ -131,6 +131,7 @@ class Constraint:
     equality: bool = False
     include_first: bool = True
     include_last: bool = True
+    soft: tuple[float, float] | None = None  # (linear, quadratic) weights of its slacks
 
 
 @dataclass(frozen=True)
@@ -244,7 +245,9 @@ class Problem:
         for c in self.constraints:
             flags = "" if c.at != "path" else \
                 f" (include_first={c.include_first}, include_last={c.include_last})"
-            lines.append(f"  constraint at {c.at}: {c.lower} <= {c.expr} <= {c.upper}{flags}")
+            soft = f" soft (linear {c.soft[0]:g}, quadratic {c.soft[1]:g})" if c.soft else ""
+            lines.append(f"  constraint at {c.at}: {c.lower} <= {c.expr} <= {c.upper}{flags}"
+                         f"{soft}")
         meth = self.method
         lines.append(f"  method {meth.type}, N={meth.N}, integrator {meth.integrator}, "
                      f"steps {meth.steps}, degree {meth.degree}, scheme {meth.scheme}")

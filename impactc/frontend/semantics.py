@@ -356,7 +356,8 @@ def _constraints(src: Source, data: dict, scope: dict[str, Any], with_previous: 
             continue
         common = dict(at=spec.get("at", "path"), text=spec["expr"], position=src.pos(path),
                       include_first=spec.get("include_first", True),
-                      include_last=spec.get("include_last", True))
+                      include_last=spec.get("include_last", True),
+                      soft=_soft(src, ("constraints", i, "soft"), spec.get("soft"), errors))
         if spec.get("at", "path") != "path" and ("include_first" in spec or
                                                  "include_last" in spec):
             key = "include_first" if "include_first" in spec else "include_last"
@@ -364,10 +365,22 @@ def _constraints(src: Source, data: dict, scope: dict[str, Any], with_previous: 
                            f"'{key}' only applies to path constraints; ignored at "
                            f"{spec['at']}")
         for e, lo, hi, eq in _normalize(relation, decision):
-            if _check_satisfiable(e, lo, hi, src.pos(path), errors):
+            # a soft constraint may be violated: only a hard one can be impossible
+            if common["soft"] or _check_satisfiable(e, lo, hi, src.pos(path), errors):
                 result.append(Constraint(expr=e, lower=lo, upper=hi, equality=eq, **common))
     _check_bounds_agree(result, errors)
     return tuple(result)
+
+
+def _soft(src: Source, path: JsonPath, spec: dict | None,
+          errors: Collector) -> tuple[float, float] | None:
+    if spec is None:
+        return None
+    weights = (float(spec.get("linear", 0.0)), float(spec.get("quadratic", 0.0)))
+    if max(weights) <= 0:
+        errors.error(src.key_pos(path), "a soft constraint needs a positive weight (linear or "
+                     "quadratic): with none its slacks cost nothing and it would not hold at all")
+    return weights
 
 
 def _constant(value: Any) -> np.ndarray | None:
@@ -407,7 +420,7 @@ def _check_bounds_agree(constraints: list[Constraint], errors: Collector) -> Non
     known: dict[tuple[str, str, bool, bool], tuple[float, float, Any]] = {}
     for c in constraints:
         lo, hi = _constant(c.lower), _constant(c.upper)
-        if lo is None or hi is None or not isinstance(c.expr, ca.SX):
+        if lo is None or hi is None or not isinstance(c.expr, ca.SX) or c.soft:
             continue
         for i in range(c.expr.numel()):
             entry = c.expr[i]

@@ -76,7 +76,25 @@ class SolveResult:
                 "solver_status": self.solver_status, "residuals": self.residuals.to_json(),
                 "objective": _finite(self.objective), "iterations": self.iterations,
                 "t_wall": self.t_wall, "T": _finite(self.T), "solver": self.solver,
-                "N": nlp.N, **self.trajectories(nlp)}
+                "N": nlp.N, **self.trajectories(nlp), **self.slacks(nlp)}
+
+    def slacks(self, nlp: Nlp) -> dict[str, Any]:
+        """Per soft constraint, its slacks at each grid point where it holds (summed over its
+        entries): how far below its lower bound and above its upper bound the solution is."""
+        if not nlp.slacks:
+            return {}
+        grouped: dict[int, dict[int, list[float]]] = {}
+        for i, k, _, side, index in nlp.slacks:
+            point = grouped.setdefault(i, {}).setdefault(k, [0.0, 0.0])
+            point[0 if side == "lower" else 1] += float(self.w[index])
+        out = []
+        for i, points in sorted(grouped.items()):
+            c = nlp.problem.constraints[i]
+            ks = sorted(points)
+            out.append({"constraint": c.text, "line": c.position.line, "grid_points": ks,
+                        "below": _finite_list(np.array([points[k][0] for k in ks])),
+                        "above": _finite_list(np.array([points[k][1] for k in ks]))})
+        return {"slacks": out}
 
 
 def _finite(value: float) -> float | None:
@@ -126,8 +144,11 @@ class Solver:
         if backend == "conic":
             return ca.qpsol("solver", config.name, problem, {"expand": expand, **options})
         if backend == "compiled":
+            from dataclasses import replace
+
             from impactc.solve.compiled import CompiledBackend
-            return CompiledBackend(nlp)
+            # the export follows the problem's solver: the one asked for here
+            return CompiledBackend(replace(nlp, problem=replace(nlp.problem, solver=config)))
         return {"clarabel": ClarabelBackend, "piqp": PiqpBackend}[backend](nlp, options)
 
     def bounds(self, p: np.ndarray) -> list[np.ndarray]:

@@ -121,6 +121,7 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
         ubw.append(bounds[0][1][-1])
     empty = ca.MX(0, 1)
     trajectories = _trajectories(ocp, X, U, w, p, x_offset, u_offset, T_index)
+    trajectories["slacks"] = _slack_index(ocp, u_offset)
     trajectories["w_from_stages"] = _w_from_stages(ocp, x_offset, u_offset, own_x, T_index,
                                                    int(w.shape[0]))
     return Nlp(problem=problem, method=ocp.method, w=w, p=p,
@@ -148,6 +149,19 @@ def _w_from_stages(ocp: StageOcp, x_offset: list[int], u_offset: list[int], own_
         where[u_offset[k]: u_offset[k] + c.nu] = position + np.arange(c.nu)
         position += c.nu
     return where
+
+
+def _slack_index(ocp: StageOcp, u_offset: list[int]) -> tuple[tuple[int, int, int, str, int],
+                                                                ...]:
+    """Every soft constraint's slack: (constraint, grid point, entry, side, index in w)."""
+    found = []
+    for k in range(ocp.N + 1):
+        c = ocp.stage(k)
+        block = c.block("s")
+        for n, (i, j, side, at_N) in enumerate(c.slacks):
+            assert block is not None
+            found.append((i, ocp.N if at_N else k, j, side, u_offset[k] + block.offset + n))
+    return tuple(found)
 
 
 def _with_T(x: Any, T: Any) -> Any:

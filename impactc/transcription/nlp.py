@@ -56,6 +56,8 @@ class Nlp:
     stages: Any = None  # the StageOcp this Nlp was assembled from
     # w's entries in the stage vectors [x_0 u_0 ... x_N u_N] (a stage solver's solution -> w)
     w_from_stages: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    # soft constraints' slacks: (constraint, grid point, entry, side, index in w) each
+    slacks: tuple[tuple[int, int, int, str, int], ...] = ()
 
     @property
     def N(self) -> int:

@@ -32,7 +32,8 @@ from impactc.frontend.problem import Method, Problem
 
 @dataclass(frozen=True)
 class Block:
-    """A named part of a stage vector: ``kind`` (x, T, u, z, z_next, xc, zc, xe) at ``offset``."""
+    """A named part of a stage vector: ``kind`` (x, up, T, u, z, z_next, xc, zc, xe, s) at
+    ``offset``."""
 
     kind: str
     offset: int
@@ -62,6 +63,8 @@ class StageClass:
     constraints: ca.Function
     bounds: ca.Function
     row_labels: tuple[str, ...] = ()  # what each constraint row is, for the dump
+    # the soft constraints' slacks, the u block "s": (constraint, entry, side, at k = N) each
+    slacks: tuple[tuple[int, int, str, bool], ...] = ()
 
     def block(self, kind: str) -> Block | None:
         for b in self.x_blocks + self.u_blocks:

@@ -115,6 +115,10 @@ class Placer:
         self.uses_u = [self._depends(c.expr, m.u) for c in problem.constraints]
         self.uses_z = [self._depends(c.expr, m.z) for c in problem.constraints]
         self.only_u = [self._only_controls(i) for i in range(len(problem.constraints))]
+        # a soft constraint's slacks are local variables: at k = N, where the last stage has
+        # none, it is evaluated in stage N - 1 like one with a control
+        self.in_interval = [u or z or c.soft is not None for u, z, c in
+                            zip(self.uses_u, self.uses_z, problem.constraints, strict=True)]
         self.terminal_needs_interval = any(
             t.kind == "terminal" and (self._depends(t.expr, m.u) or self._depends(t.expr, m.z))
             for t in problem.objective)
@@ -142,9 +146,9 @@ class Placer:
             points = grid_points(c, N)
             if k in points and k < N:
                 here.append(i)
-            if k == N and N in points and not (self.uses_u[i] or self.uses_z[i]):
+            if k == N and N in points and not self.in_interval[i]:
                 here.append(i)
-            if k == N - 1 and N in points and (self.uses_u[i] or self.uses_z[i]):
+            if k == N - 1 and N in points and self.in_interval[i]:
                 if not (self.only_u[i] and N - 1 in points):
                     nxt.append(i)
         interval_end = k == N - 1 and bool(nxt or self.problem.model.nz or
@@ -200,9 +204,10 @@ class ClassBuilder:
         # couples to its neighbour through x only); a free T is a state with zero dynamics
         x_blocks = _layout([("x", (m.nx,))] + ([("up", (m.nu,))] if carries_u else []) +
                            ([("T", (1,))] if free else []))
+        slacks = self._slack_layout(place)
         u_spec = [] if place.last else [("u", (m.nu,)), ("z", (m.nz,))] + \
             list(self.interval.blocks) + ([("z_next", (m.nz,))] if place.interval_end and
-                                          m.nz else [])
+                                          m.nz else []) + [("s", (len(slacks),))]
         u_blocks = _layout([(k, s) for k, s in u_spec if int(np.prod(s)) > 0])
         nx, nu = _size(x_blocks), _size(u_blocks)
         points = (0, 1) if place.interval_end else (0,)
@@ -215,6 +220,7 @@ class ClassBuilder:
         upk = get("up", (self.stage.previous.shape[0],))
         rows, cost = _Rows(), ca.DM(0)
         bounds = _Bounds(nx, nu, sym)
+        cursor = _SlackCursor(get("s"))
         t = ps[-1] * T
         x_next = None
         if not place.last:
@@ -230,7 +236,8 @@ class ClassBuilder:
             self._add_alg(rows, xk, uk, zk, params, t, T)
         cost = cost + self._terms(place, xk, uk, zk, params, t, T, upk, nxt=False)
         for i in place.here:
-            self._constraint(i, rows, bounds, get, here, xk, uk, zk, params, t, T, upk)
+            cost = cost + self._constraint(i, rows, bounds, get, here, xk, uk, zk, params, t,
+                                           T, upk, cursor)
         if place.interval_end:
             params_N = ps[self.nps0: 2 * self.nps0]
             z_N = get("z_next", (m.nz,))
@@ -240,8 +247,8 @@ class ClassBuilder:
             # previous(u): the rate there is zero
             cost = cost + self._terms(place, x_end, uk, z_N, params_N, T, T, uk, nxt=True)
             for i in place.next:
-                self._constraint(i, rows, bounds, get, {"u": "u", "z": "z_next"}, x_end, uk,
-                                 z_N, params_N, T, T, uk)
+                cost = cost + self._constraint(i, rows, bounds, get, {"u": "u", "z": "z_next"},
+                                               x_end, uk, z_N, params_N, T, T, uk, cursor)
         if free and place.first:
             bounds.set("T", 0, p.horizon.min, p.horizon.max, x_blocks, u_blocks)
         if carries_u and place.first:
@@ -262,7 +269,7 @@ class ClassBuilder:
             constraints=ca.Function(f"{name}_constraints", inputs, [g], labels, ["g"]),
             bounds=ca.Function(f"{name}_bounds", [ps], [*bounds.vectors(), lg, ug], ["ps"],
                                ["lbx", "ubx", "lbu", "ubu", "lg", "ug"]),
-            row_labels=tuple(rows.labels))
+            row_labels=tuple(rows.labels), slacks=tuple(slacks))
 
     def _horizon(self, params: Any, get: _Getter) -> Any:
         h = self.problem.horizon
@@ -309,20 +316,47 @@ class ClassBuilder:
                                             up)[0]
         return total
 
+    def _slack_layout(self, place: Placement) -> list[tuple[int, int, str, bool]]:
+        """The slacks of this class's soft constraints: (constraint, entry, side, at k = N)."""
+        cons, layout = self.problem.constraints, []
+        for i, at_N in [(i, False) for i in place.here] + [(i, True) for i in place.next]:
+            if cons[i].soft is not None:
+                lower, upper = _soft_sides(cons[i])
+                layout += [(i, j, "lower", at_N) for j in lower]
+                layout += [(i, j, "upper", at_N) for j in upper]
+        return layout
+
     def _constraint(self, i: int, rows: _Rows, bounds: _Bounds, get: _Getter,
                     targets: dict[str, str], x: Any, u: Any, z: Any, params: Any, t: Any,
-                    T: Any, up: Any) -> None:
+                    T: Any, up: Any, cursor: _SlackCursor) -> Any:
+        """Adds constraint i's bounds or rows; returns what it adds to the cost (its slacks')."""
         c = self.problem.constraints[i]
         T_bound = ca.DM(0) if self.problem.horizon.kind == "free" else T
         zeros = [ca.DM.zeros(v.shape) for v in (x, u, z)]
         lower, upper = self._point("b", [c.lower, c.upper], *zeros, params, ca.DM(0), T_bound)
-        placed = self._bound_targets(c, targets, get)
+        placed = None if c.soft else self._bound_targets(c, targets, get)
         if placed is not None:
             for j, (kind, index) in enumerate(placed):
                 bounds.set(kind, index, lower[j], upper[j], get.x_blocks, get.u_blocks)
-            return
+            return ca.DM(0)
         (expr,) = self._point("c", [c.expr], x, u, z, params, t, T, up)
-        rows.add(expr, lower, upper, c.equality, c.text)
+        if c.soft is None:
+            rows.add(expr, lower, upper, c.equality, c.text)
+            return ca.DM(0)
+        below, above = _soft_sides(c)
+        start, s_lo, s_hi = cursor.offset, cursor.take(len(below)), cursor.take(len(above))
+        inf = ca.DM.inf
+        if below:
+            rows.add(expr[below] + s_lo, lower[below], inf(len(below)), False,
+                     f"{c.text} (soft, lower side)")
+        if above:
+            rows.add(expr[above] - s_hi, -inf(len(above)), upper[above], False,
+                     f"{c.text} (soft, upper side)")
+        for j in range(len(below) + len(above)):
+            bounds.set("s", start + j, ca.DM(0), inf(1), get.x_blocks, get.u_blocks)
+        slack = ca.vertcat(s_lo, s_hi)
+        linear, quadratic = c.soft
+        return linear * ca.sum1(slack) + quadratic * ca.sumsqr(slack)
 
     def _bound_targets(self, c: Constraint, targets: dict[str, str],
                        get: _Getter) -> list[tuple[str, int]] | None:
@@ -367,6 +401,34 @@ class _Getter:
         vector, b = found
         part = vector[b.offset: b.offset + b.size]
         return ca.reshape(part, *b.shape) if len(b.shape) == 2 else part
+
+
+def _soft_sides(c: Constraint) -> tuple[list[int], list[int]]:
+    """The entries of a soft constraint with a lower side and with an upper side: every entry
+    but those whose bound is the constant -inf (+inf)."""
+    def sides(bound: Any, infinite: float) -> list[int]:
+        n = c.expr.shape[0]
+        bound = ca.repmat(bound, n, 1) if bound.shape[0] == 1 and n > 1 else bound
+        return [j for j in range(n) if _constant_entry(bound[j]) != infinite]
+    return sides(c.lower, -INF), sides(c.upper, INF)
+
+
+def _constant_entry(entry: Any) -> float | None:
+    if isinstance(entry, ca.DM):
+        return float(entry)
+    return float(ca.evalf(entry)) if entry.is_constant() else None
+
+
+class _SlackCursor:
+    """Hands out a class's slack variables in layout order."""
+
+    def __init__(self, slacks: Any):
+        self.slacks, self.offset = slacks, 0
+
+    def take(self, n: int) -> Any:
+        part = self.slacks[self.offset: self.offset + n]
+        self.offset += n
+        return part
 
 
 class _Bounds:
@@ -434,6 +496,8 @@ def _stage_guess(problem: Problem, c: StageClass, k: int, X: np.ndarray, U: np.n
     for b in c.x_blocks + c.u_blocks:
         if b.kind in values:
             value = values[b.kind]
+        elif b.kind == "s":  # slacks start at zero: the constraint as if it held
+            value = np.zeros(b.size)
         elif b.kind == "zc":
             value = np.repeat(Z[:, k:k + 1], b.shape[1], axis=1)
         else:  # xc, xe
