@@ -36,6 +36,9 @@ class Ocp:
     # soft constraints (expr(x, u), lo, hi, linear, quadratic, at "path" or "tf"): slacks
     # s >= 0 per side and grid point, lo - s <= expr <= hi + s', linear*s + quadratic*s^2 each
     soft: list[tuple[Fn, float, float, float, float, str]] = field(default_factory=list)
+    # path constraints (expr(x, u), lo, hi) that hold inside each interval too: where its
+    # integration steps meet, or at its collocation points (also give them in path)
+    path_inner: list[tuple[Fn, float, float]] = field(default_factory=list)
     stage_sum_h: Fn | None = None  # (x, u, h): a sum term with the interval length h = T/N
     terminal: Fn | None = None  # (x, T)
     x0: Any = None  # x(0) == x0
@@ -48,14 +51,18 @@ class Ocp:
     u_guess: Any = None
 
 
-def _rk4(ocp: Ocp, x: Any, u: Any, t: Any, h: Any, steps: int, euler: bool) -> tuple[Any, Any]:
+def _rk4(ocp: Ocp, x: Any, u: Any, t: Any, h: Any, steps: int, euler: bool,
+         inner_constraints: list) -> tuple[Any, Any]:
     def f(xq: Any, tt: Any) -> Any:
         q = ocp.integral(xq[:ocp.nx], u, None, tt) if ocp.integral else 0
         return ca.vertcat(ocp.ode(xq[:ocp.nx], u, None, tt), q)
 
     xq = ca.vertcat(x, 0)
     dt = h / steps
-    for _ in range(steps):
+    for step in range(steps):
+        if step > 0:
+            for expr, lo, hi in ocp.path_inner:  # where two steps meet
+                inner_constraints.append((expr(xq[:ocp.nx], u), lo, hi))
         if euler:
             xq = xq + dt * f(xq, t)
         else:
@@ -121,6 +128,8 @@ def solve(ocp: Ocp, method: str = "rk4", steps: int = 1, degree: int = 3,
                     zj = Zc[:, j] if ocp.nz else None
                     tj = te + tau[j] * he
                     opti.subject_to(he * ocp.ode(Xc[:, j], U[:, k], zj, tj) == pts @ C[:, j])
+                    for expr, lo, hi in ocp.path_inner:  # at every collocation point
+                        opti.subject_to(opti.bounded(lo, expr(Xc[:, j], U[:, k]), hi))
                     if ocp.nz:
                         opti.subject_to(ocp.alg(Xc[:, j], U[:, k], zj, tj) == 0)
                         opti.set_initial(Zc[:, j], ocp.z_guess)
@@ -139,7 +148,10 @@ def solve(ocp: Ocp, method: str = "rk4", steps: int = 1, degree: int = 3,
         elif ocp.discrete:
             opti.subject_to(X[:, k + 1] == ocp.discrete(X[:, k], U[:, k], h))
         else:
-            xn, q = _rk4(ocp, X[:, k], U[:, k], t, h, steps, method == "euler")
+            inner: list = []
+            xn, q = _rk4(ocp, X[:, k], U[:, k], t, h, steps, method == "euler", inner)
+            for e, lo, hi in inner:
+                opti.subject_to(opti.bounded(lo, e, hi))
             opti.subject_to(X[:, k + 1] == xn)
             J += q
     if ocp.nz:

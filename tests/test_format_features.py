@@ -9,6 +9,7 @@ import json
 import shutil
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 import reference_ocp as ref
@@ -344,3 +345,71 @@ def test_bad_soft_weights_are_positioned_errors(tmp_path: Path) -> None:
         assert result.returncode == 1
         assert f"motor.yaml:{line + 1}:" in result.stderr and message in result.stderr, \
             result.stderr
+
+
+# -- where a path constraint holds: grid: integrator -------------------------------------------
+
+VAN_DER_POL = """\
+impactc: 1
+name: van_der_pol
+model:
+  differential_states: [{name: x1}, {name: x2}]
+  controls: [{name: F}]
+  equations:
+    inline:
+      ode: {x1: (1 - x2**2)*x1 - x2 + F, x2: x1}
+horizon: {T: 10.0}
+objective:
+  integral: x1**2 + x2**2 + F**2
+constraints:
+  - {at: t0, expr: x1 == 0}
+  - {at: t0, expr: x2 == 1}
+  - expr: -1 <= F <= 1
+  - {expr: x1 >= -0.25, grid: integrator}
+method: {type: direct_collocation, N: 20, degree: 3}
+solver: {name: ipopt}
+"""
+
+
+def van_der_pol(inner: bool) -> ref.Ocp:
+    bound = (lambda x, u: x[0], -0.25, np.inf)
+    return ref.Ocp(nx=2, nu=1, N=20, T=10.0,
+                   ode=lambda x, u, z, t: ca.vertcat((1 - x[1] ** 2) * x[0] - x[1] + u, x[0]),
+                   integral=lambda x, u, z, t: x[0] ** 2 + x[1] ** 2 + u ** 2,
+                   x0=[0, 1], u_bounds=(-1, 1), path=[(*bound, True, True)],
+                   path_inner=[bound] if inner else [])
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "impactc_sqp"])
+def test_a_bound_at_the_collocation_points_matches_casadis_example(tmp_path: Path,
+                                                                   solver: str) -> None:
+    path = tmp_path / "van_der_pol.yaml"
+    path.write_text(VAN_DER_POL)
+    _, result = solve_file(path, solver=solver)
+    expected, _, _ = ref.solve(van_der_pol(inner=True), method="collocation")
+    assert_same_objective(result.objective, expected)
+    grid_only, _, _ = ref.solve(van_der_pol(inner=False), method="collocation")
+    assert abs(grid_only - expected) > 1e-3  # the points inside the intervals matter here
+    # the collocation integrator of multiple shooting has the same points
+    _, shooting = solve_file(path, method="multiple_shooting", integrator="collocation")
+    assert_same_objective(shooting.objective, expected)
+
+
+def test_a_bound_where_rk4_steps_meet(tmp_path: Path) -> None:
+    path = tmp_path / "van_der_pol.yaml"
+    path.write_text(VAN_DER_POL.replace("type: direct_collocation, N: 20, degree: 3",
+                                        "type: multiple_shooting, N: 20, steps: 4"))
+    _, result = solve_file(path)
+    expected, _, _ = ref.solve(van_der_pol(inner=True), steps=4)
+    assert_same_objective(result.objective, expected)
+    grid_only, _, _ = ref.solve(van_der_pol(inner=False), steps=4)
+    assert abs(grid_only - expected) > 1e-4
+
+
+def test_grid_integrator_is_for_path_constraints(tmp_path: Path) -> None:
+    path = tmp_path / "van_der_pol.yaml"
+    path.write_text(VAN_DER_POL.replace("{at: t0, expr: x1 == 0}",
+                                        "{at: t0, expr: x1 == 0, grid: integrator}"))
+    messages = diagnostics_of(path)
+    assert len(messages) == 1 and "van_der_pol.yaml:13:" in messages[0]
+    assert "grid: integrator applies to path constraints" in messages[0]

@@ -132,6 +132,7 @@ class Constraint:
     include_first: bool = True
     include_last: bool = True
     soft: tuple[float, float] | None = None  # (linear, quadratic) weights of its slacks
+    grid: str = "control"  # "integrator": also at the integrator's points inside each interval
 
 
 @dataclass(frozen=True)
@@ -246,6 +247,7 @@ class Problem:
             flags = "" if c.at != "path" else \
                 f" (include_first={c.include_first}, include_last={c.include_last})"
             soft = f" soft (linear {c.soft[0]:g}, quadratic {c.soft[1]:g})" if c.soft else ""
+            soft += ", grid integrator" if c.grid == "integrator" else ""
             lines.append(f"  constraint at {c.at}: {c.lower} <= {c.expr} <= {c.upper}{flags}"
                          f"{soft}")
         meth = self.method

@@ -357,7 +357,8 @@ def _constraints(src: Source, data: dict, scope: dict[str, Any], with_previous: 
         common = dict(at=spec.get("at", "path"), text=spec["expr"], position=src.pos(path),
                       include_first=spec.get("include_first", True),
                       include_last=spec.get("include_last", True),
-                      soft=_soft(src, ("constraints", i, "soft"), spec.get("soft"), errors))
+                      soft=_soft(src, ("constraints", i, "soft"), spec.get("soft"), errors),
+                      grid=_constraint_grid(src, i, spec, model, errors))
         if spec.get("at", "path") != "path" and ("include_first" in spec or
                                                  "include_last" in spec):
             key = "include_first" if "include_first" in spec else "include_last"
@@ -370,6 +371,17 @@ def _constraints(src: Source, data: dict, scope: dict[str, Any], with_previous: 
                 result.append(Constraint(expr=e, lower=lo, upper=hi, equality=eq, **common))
     _check_bounds_agree(result, errors)
     return tuple(result)
+
+
+def _constraint_grid(src: Source, i: int, spec: dict, model: Model, errors: Collector) -> str:
+    grid = spec.get("grid", "control")
+    if grid == "integrator" and spec.get("at", "path") != "path":
+        errors.error(src.pos(("constraints", i, "grid")), f"grid: integrator applies to path "
+                     f"constraints; at {spec['at']} there is one point only")
+    if grid == "integrator" and model.discrete:
+        errors.error(src.pos(("constraints", i, "grid")), "a discrete model has no points "
+                     "inside an interval: grid: integrator does not apply")
+    return grid
 
 
 def _soft(src: Source, path: JsonPath, spec: dict | None,

@@ -16,7 +16,30 @@ from impactc.transcription.stages import Stage
 
 def explicit(stage: Stage, N: int, steps: int, scheme: str) -> ca.Function:
     """RK4 or explicit Euler with ``steps`` equal steps per interval."""
-    x0, u, z0, ps, t0, T = stage.fresh_inputs()
+    inputs = stage.fresh_inputs()
+    x, q, _ = _explicit_steps(stage, N, steps, scheme, inputs)
+    return ca.Function("integrator", inputs, [x, q, inputs[2]],
+                       ["x0", "u", "z0", "ps", "t0", "T"], ["xf", "qf", "zf"])
+
+
+def explicit_points(stage: Stage, N: int, steps: int, scheme: str) -> ca.Function:
+    """The states where the ``steps`` steps of an interval meet (steps - 1 columns), and their
+    times: (x0, u, z0, ps, t0, T) -> (X, Z, t), where a constraint with grid: integrator holds
+    inside the interval."""
+    inputs = stage.fresh_inputs()
+    _, _, inner = _explicit_steps(stage, N, steps, scheme, inputs)
+    t0, T = inputs[4], inputs[5]
+    h = T / N / steps
+    X = ca.horzcat(stage.symbolic(stage.nx, 0), *inner)
+    times = ca.horzcat(stage.symbolic(1, 0), *[t0 + j * h for j in range(1, steps)])
+    return ca.Function("points", inputs, [X, stage.symbolic(stage.nz, steps - 1), times],
+                       ["x0", "u", "z0", "ps", "t0", "T"], ["X", "Z", "t"])
+
+
+def _explicit_steps(stage: Stage, N: int, steps: int, scheme: str,
+                    inputs: list[Any]) -> tuple[Any, Any, list[Any]]:
+    """(x at the interval's end, the quadrature, the states between the steps)."""
+    x0, u, z0, ps, t0, T = inputs
     rhs = stage.rhs  # (x, u, z, ps, t, T) -> (ode, alg, quad)
     h = T / N / steps
 
@@ -24,7 +47,7 @@ def explicit(stage: Stage, N: int, steps: int, scheme: str) -> ca.Function:
         ode, _, quad = rhs(x, u, z0, ps, t, T)
         return ode, quad
 
-    x, q, t = x0, 0, t0
+    x, q, t, inner = x0, 0, t0, []
     for _ in range(steps):
         if scheme == "euler":
             dx, dq = f(x, t)
@@ -35,8 +58,8 @@ def explicit(stage: Stage, N: int, steps: int, scheme: str) -> ca.Function:
             k4, q4 = f(x + h * k3, t + h)
             dx, dq = (k1 + 2 * k2 + 2 * k3 + k4) / 6, (q1 + 2 * q2 + 2 * q3 + q4) / 6
         x, q, t = x + h * dx, q + h * dq, t + h
-    return ca.Function("integrator", [x0, u, z0, ps, t0, T], [x, q, z0],
-                       ["x0", "u", "z0", "ps", "t0", "T"], ["xf", "qf", "zf"])
+        inner.append(x)
+    return x, q, inner[:-1]
 
 
 def discrete(stage: Stage) -> ca.Function:
@@ -69,9 +92,26 @@ def collocation_equations(stage: Stage, degree: int, scheme: str) -> Callable[..
 
 def collocation(stage: Stage, N: int, steps: int, degree: int, scheme: str) -> ca.Function:
     """An implicit collocation integrator for DAEs: the conditions are solved by Newton."""
+    inputs, (x, q, z_last, _, _, _) = _collocation_steps(stage, N, steps, degree, scheme)
+    return ca.Function("integrator", inputs, [x, q, z_last],
+                       ["x0", "u", "z0", "ps", "t0", "T"], ["xf", "qf", "zf"])
+
+
+def collocation_points(stage: Stage, N: int, steps: int, degree: int,
+                       scheme: str) -> ca.Function:
+    """The collocation integrator's points: (x0, u, z0, ps, t0, T) -> (X, Z, t), the states
+    and algebraic states at every collocation point of the interval, and their times."""
+    inputs, (_, _, _, X, Z, times) = _collocation_steps(stage, N, steps, degree, scheme)
+    return ca.Function("points", inputs, [X, Z, times],
+                       ["x0", "u", "z0", "ps", "t0", "T"], ["X", "Z", "t"])
+
+
+def _collocation_steps(stage: Stage, N: int, steps: int, degree: int,
+                       scheme: str) -> tuple[list[Any], tuple[Any, ...]]:
     nx, nz = stage.nx, stage.nz
-    x0, u, z0, ps, t0, T = stage.fresh_inputs(ca.MX)  # a rootfinder only takes MX
+    x0, u, z0, ps, t0, T = inputs = stage.fresh_inputs(ca.MX)  # a rootfinder only takes MX
     h = T / N / steps
+    tau = ca.collocation_points(degree, scheme)
     equations = collocation_equations(stage, degree, scheme)
     xs, ps_s, u_s, t_s, T_s = (stage.symbolic.sym(n, s.shape[0]) for n, s in
                                (("xs", x0), ("pss", ps), ("us", u), ("ts", t0), ("Ts", T)))
@@ -85,10 +125,14 @@ def collocation(stage: Stage, N: int, steps: int, degree: int, scheme: str) -> c
     x, q, t = x0, 0, t0
     guess = ca.vertcat(ca.repmat(x0, degree, 1), ca.repmat(z0, degree, 1))
     z_last = z0
+    points_x, points_z, times = [], [], []
     for _ in range(steps):
         V_sol, x_next, dq = solve(guess, ca.vertcat(x, u, ps, t, T))
+        points_x.append(ca.reshape(V_sol[: nx * degree], nx, degree))
+        points_z.append(ca.reshape(V_sol[nx * degree:], nz, degree))
+        times += [t + tau[j] * h for j in range(degree)]
         z_last = V_sol[nx * degree + nz * (degree - 1):] if nz else z0
         x, q, t = x_next, q + dq, t + h
         guess = ca.vertcat(ca.repmat(x, degree, 1), ca.repmat(z_last, degree, 1))
-    return ca.Function("integrator", [x0, u, z0, ps, t0, T], [x, q, z_last],
-                       ["x0", "u", "z0", "ps", "t0", "T"], ["xf", "qf", "zf"])
+    return inputs, (x, q, z_last, ca.horzcat(*points_x), ca.horzcat(*points_z),
+                    ca.horzcat(*times))

@@ -33,6 +33,10 @@ class Interval:
     step: Callable[..., tuple[Any, Any, Any]]
     simulator: ca.Function
     symbolic: Any  # the symbol type the step needs (MX for a rootfinder inside)
+    # the points inside the interval where a `grid: integrator` constraint holds too:
+    # (x, u, z, local, params, t0, T) -> (X, Z, t), one column per point, and how many
+    points: Callable[..., tuple[Any, Any, Any]] | None = None
+    n_points: int = 0
 
 
 def shooting_interval(stage: Stage, method: Method) -> Interval:
@@ -48,7 +52,23 @@ def shooting_interval(stage: Stage, method: Method) -> Interval:
         xf, qf, _ = integrator(x, u, z, params, t0, T)
         return xf, qf, ca.DM(0, 1)
     symbolic = ca.MX if method.integrator == "collocation" else stage.symbolic
-    return Interval((), step, integrator, symbolic)
+    inner, count = _inner_points(stage, method)
+
+    def points(x: Any, u: Any, z: Any, local: dict, params: Any, t0: Any, T: Any):
+        return inner(x, u, z, params, t0, T)
+    return Interval((), step, integrator, symbolic, points if inner else None, count)
+
+
+def _inner_points(stage: Stage, method: Method) -> tuple[ca.Function | None, int]:
+    """A shooting interval's inner points: where its integration steps meet, or its
+    collocation points."""
+    N, steps = method.N, method.steps
+    if method.integrator == "collocation":
+        return (integrators.collocation_points(stage, N, steps, method.degree, method.scheme),
+                method.degree * steps)
+    if method.integrator == "discrete" or steps == 1:
+        return None, 0
+    return integrators.explicit_points(stage, N, steps, method.integrator), steps - 1
 
 
 def collocation_interval(stage: Stage, method: Method) -> Interval:
@@ -76,8 +96,14 @@ def collocation_interval(stage: Stage, method: Method) -> Interval:
             else:
                 start = x_end
         return start, quad, ca.vertcat(*residuals)
+    tau = ca.collocation_points(d, method.scheme)
+
+    def points(x: Any, u: Any, z: Any, local: dict, params: Any, t0: Any, T: Any):
+        h = T / N / M
+        times = ca.horzcat(*[t0 + (m + tau[j]) * h for m in range(M) for j in range(d)])
+        return local["xc"], local.get("zc", ca.DM(0, d * M)), times
     simulator = integrators.collocation(stage, N, M, d, method.scheme)
-    return Interval(blocks, step, simulator, stage.symbolic)
+    return Interval(blocks, step, simulator, stage.symbolic, points, d * M)
 
 
 INTERVALS: dict[str, Callable[[Stage, Method], Interval]] = {
@@ -238,6 +264,9 @@ class ClassBuilder:
         for i in place.here:
             cost = cost + self._constraint(i, rows, bounds, get, here, xk, uk, zk, params, t,
                                            T, upk, cursor)
+        if not place.last and self.interval.points is not None:
+            cost = cost + self._inner(rows, bounds, get, local, xk, uk, zk, params, t, T, upk,
+                                      cursor)
         if place.interval_end:
             params_N = ps[self.nps0: 2 * self.nps0]
             z_N = get("z_next", (m.nz,))
@@ -316,10 +345,31 @@ class ClassBuilder:
                                             up)[0]
         return total
 
+    def _inner(self, rows: _Rows, bounds: _Bounds, get: _Getter, local: dict, x: Any, u: Any,
+               z: Any, params: Any, t: Any, T: Any, up: Any, cursor: _SlackCursor) -> Any:
+        """The `grid: integrator` constraints at the interval's inner points, as rows."""
+        assert self.interval.points is not None
+        X, Z, times = self.interval.points(x, u, z, local, params, t, T)
+        cost = ca.DM(0)
+        for i in self._inner_constraints():
+            for j in range(self.interval.n_points):
+                cost = cost + self._constraint(i, rows, bounds, get, {}, X[:, j], u, Z[:, j],
+                                               params, times[j], T, up, cursor)
+        return cost
+
+    def _inner_constraints(self) -> list[int]:
+        return [i for i, c in enumerate(self.problem.constraints)
+                if c.grid == "integrator" and self.interval.points is not None]
+
     def _slack_layout(self, place: Placement) -> list[tuple[int, int, str, bool]]:
-        """The slacks of this class's soft constraints: (constraint, entry, side, at k = N)."""
+        """The slacks of this class's soft constraints: (constraint, entry, side, at k = N);
+        the inner points' slacks of an interval count to its grid point k."""
         cons, layout = self.problem.constraints, []
-        for i, at_N in [(i, False) for i in place.here] + [(i, True) for i in place.next]:
+        inner = [] if place.last else \
+            [i for i in self._inner_constraints() for _ in range(self.interval.n_points)]
+        # in the order the stage takes them: its grid point, the inner points, grid point N
+        for i, at_N in [(i, False) for i in place.here] + [(i, False) for i in inner] + \
+                [(i, True) for i in place.next]:
             if cons[i].soft is not None:
                 lower, upper = _soft_sides(cons[i])
                 layout += [(i, j, "lower", at_N) for j in lower]
