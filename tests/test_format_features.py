@@ -413,3 +413,77 @@ def test_grid_integrator_is_for_path_constraints(tmp_path: Path) -> None:
     messages = diagnostics_of(path)
     assert len(messages) == 1 and "van_der_pol.yaml:13:" in messages[0]
     assert "grid: integrator applies to path constraints" in messages[0]
+
+
+# -- scaling -----------------------------------------------------------------------------------
+
+REACTOR = ROOT / "tests" / "data" / "reactor.yaml"
+
+
+def reactor() -> ref.Ocp:
+    k0, E, tau, cin, Tin, dH, rho_cp = 7.2e10, 8750, 100, 1, 350, 5, 4000
+
+    def ode(x, u, z, t):
+        rate = k0 * ca.exp(-E / x[1]) * x[0]
+        return ca.vertcat(-rate + (cin - x[0]) / tau, (Tin - x[1]) / tau + dH * rate + u / rho_cp)
+    return ref.Ocp(nx=2, nu=1, N=40, T=100.0, ode=ode,
+                   integral=lambda x, u, z, t: 10 * (x[0] - 0.5) ** 2 + 1e-2 * (x[1] - 340) ** 2
+                   + 1e-9 * u ** 2,
+                   x0=[0.9, 310], u_bounds=(-30000, 30000),
+                   path=[(lambda x, u: x[1], -np.inf, 400, True, True)],
+                   x_guess=lambda k: [0.9, 310])
+
+
+def unscaled(tmp_path: Path) -> Path:
+    text = REACTOR.read_text().replace(", scale: 100}", "}").replace(", scale: 10000}", "}")
+    assert ", scale:" not in text
+    path = tmp_path / "reactor.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "impactc_sqp"])
+def test_scaling_keeps_the_optimum_in_physical_units(tmp_path: Path, solver: str) -> None:
+    expected, X, _ = ref.solve(reactor(), steps=2)
+    nlp, scaled = solve_file(REACTOR, solver=solver)
+    _, plain = solve_file(unscaled(tmp_path), solver=solver)
+    for result in (scaled, plain):
+        assert_same_objective(result.objective, expected)
+        np.testing.assert_allclose(result.X, X, rtol=1e-6, atol=1e-6)
+    # and the solver did see variables of order one
+    temperature = nlp.x_index[:, 1]
+    assert np.max(np.abs(scaled.w[temperature])) < 5
+    np.testing.assert_allclose(scaled.w[temperature] * 100, scaled.X[1], rtol=1e-15)
+
+
+def test_scaling_saves_ipopt_iterations(tmp_path: Path) -> None:
+    _, scaled = solve_file(REACTOR)
+    _, plain = solve_file(unscaled(tmp_path))
+    assert scaled.iterations < plain.iterations, (scaled.iterations, plain.iterations)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+@pytest.mark.parametrize("solver", ["impactc_sqp", "sqpmethod"])
+def test_the_exported_pools_stay_physical_with_scaling(tmp_path: Path, solver: str) -> None:
+    path = edited(tmp_path, "motor", ("{name: omega, unit: rad/s}",
+                                      "{name: omega, unit: rad/s, scale: 20}"),
+                  ("{name: v, unit: V", "{name: v, scale: 5, unit: V"))
+    nlp = compile_nlp(path, Overrides(solver=solver))
+    # the build's smoke run compares the C API's first solve with impactc's own
+    folder = build(nlp, tmp_path / "out", "motor.yaml").directory
+    p = nlp.p_default.copy()
+    runs = [simulate(nlp, 10, controller, model_plant(nlp, nlp.problem.sample_time), p)
+            for controller in (CasadiController(nlp, p.copy()),
+                               CompiledController(folder, nlp, p.copy()))]
+    np.testing.assert_allclose(runs[1].U, runs[0].U, rtol=1e-7, atol=1e-7)
+    plain = compile_nlp(ROOT / "problems" / "motor.yaml", Overrides(solver="ipopt"))
+    first = Solver(plain).solve()
+    assert runs[1].U[0, 0] == pytest.approx(first.U[0, 0], rel=1e-6, abs=1e-6)
+
+
+def test_scale_on_an_output_is_a_positioned_error(tmp_path: Path) -> None:
+    path = edited(tmp_path, "pendulum", ("{name: den, description:", "{name: den, scale: 2, "
+                                                                   "description:"))
+    messages = diagnostics_of(path)
+    assert any("'scale' applies to states, controls and algebraic states" in m for m in messages)

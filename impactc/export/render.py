@@ -96,6 +96,10 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str, backend: Backend) -> d
         "description": problem.description, "version": __version__, "backend": backend.name,
         "N": N, **sizes, "dims": dims, "work": work, "p_default": _numbers(nlp.p_default),
         "x_guess": _numbers(X0.T), "u_guess": _numbers(U0.T), "z_guess": _numbers(Z0.T),
+        # the solver's variables are the physical ones divided by these (the pools are physical)
+        "x_scale": _numbers(np.array([v.scale for v in model.states] or [1.0])),
+        "u_scale": _numbers(np.array([v.scale for v in model.controls] or [1.0])),
+        "z_scale": _numbers(np.array([v.scale for v in model.algebraic] or [1.0])),
         "ps0_index": _ints(nlp.stage_index[:, 0]),
         "horizon_kind": {"fixed": 0, "free": 1, "parameter": 2}[horizon.kind],
         "T_fixed": repr(float(horizon.value)), "T_nominal": repr(float(problem.nominal_T)),

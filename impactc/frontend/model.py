@@ -23,7 +23,8 @@ def _variables(data: dict, key: str) -> tuple[Variable, ...]:
     items = data.get(key) or []
     if isinstance(items, dict):  # outputs: {inline: {...}} declares by definition
         return tuple(Variable(name) for name in items.get("inline", {}))
-    return tuple(Variable(v["name"], v.get("unit", ""), v.get("description", "")) for v in items)
+    return tuple(Variable(v["name"], v.get("unit", ""), v.get("description", ""),
+                          float(v.get("scale", 1.0))) for v in items)
 
 
 def declared_names(data: dict) -> dict[str, tuple[str, JsonPath]]:
@@ -99,6 +100,10 @@ def build_model(data: dict, where: ModelSource, parameters: Mapping[str, Any],
     x, z, u = (_stacked(symbolic, kind, variables) for kind, variables in
                (("x", states), ("z", algebraic), ("u", controls)))
     constants = build_constants(data, where, errors)
+    for i, item in enumerate(data.get("outputs") if isinstance(data.get("outputs"), list) else []):
+        if "scale" in item:
+            errors.error(where.key_pos("outputs", i, "scale"), "an output is computed, not "
+                         "solved for: 'scale' applies to states, controls and algebraic states")
     scope: dict[str, Any] = {"x": x, "u": u, "z": z, **time}
     scope.update({v.name: x[i] for i, v in enumerate(states)})
     scope.update({v.name: z[i] for i, v in enumerate(algebraic)})

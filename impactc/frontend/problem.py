@@ -18,6 +18,7 @@ class Variable:
     name: str
     unit: str = ""
     description: str = ""
+    scale: float = 1.0  # the nominal magnitude: the solver sees the variable divided by it
 
 
 @dataclass(frozen=True)

@@ -186,8 +186,13 @@ def _trajectories(ocp: StageOcp, X: list[Any], U: list[Any], w: Any, p: Any,
     problem, N, m = ocp.problem, ocp.N, ocp.problem.model
 
     def part(vector: Any, c: StageClass, kind: str, n: int) -> Any:
+        """A block in physical units: the stage vector's entries times their scale."""
         b = c.block(kind)
-        return vector[b.offset: b.offset + b.size] if b is not None else ca.MX(n, 1)
+        if b is None:
+            return ca.MX(n, 1)
+        scales = c.x_scale if b in c.x_blocks else c.u_scale
+        scale = np.array(scales[b.offset: b.offset + b.size]).reshape(-1, 1)
+        return vector[b.offset: b.offset + b.size] * ca.DM(scale)
 
     def where(offset: int, c: StageClass, kind: str, n: int) -> np.ndarray:
         b = c.block(kind)

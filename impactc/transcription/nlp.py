@@ -91,14 +91,17 @@ class Nlp:
              base: np.ndarray | None = None) -> np.ndarray:
         """A w from trajectories (a warm start); collocation points take x_k of their interval."""
         w = (self.w0 if base is None else base).copy()
-        for index, values in ((self.x_index, X), (self.u_index, U), (self.z_index, Z)):
+        m = self.problem.model
+        scales = [np.array([v.scale for v in vs]) for vs in (m.states, m.controls, m.algebraic)]
+        for index, values, scale in zip((self.x_index, self.u_index, self.z_index), (X, U, Z),
+                                        scales, strict=True):
             if values is None:
                 continue
-            values = np.asarray(values, dtype=float).T  # (stages, n)
+            values = np.asarray(values, dtype=float).T / scale  # (stages, n), as w holds it
             mask = index >= 0
             w[index[mask]] = values[: index.shape[0]][mask]
         if X is not None and self.xc_index.size:
-            X = np.asarray(X, dtype=float)
+            X = np.asarray(X, dtype=float) / scales[0][:, None]
             for k in range(self.xc_index.shape[0]):
                 for j in range(self.xc_index.shape[2]):
                     w[self.xc_index[k, :, j]] = X[:, k]

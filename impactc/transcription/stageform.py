@@ -65,6 +65,10 @@ class StageClass:
     row_labels: tuple[str, ...] = ()  # what each constraint row is, for the dump
     # the soft constraints' slacks, the u block "s": (constraint, entry, side, at k = N) each
     slacks: tuple[tuple[int, int, str, bool], ...] = ()
+    # the scale of every entry of x and u: the solver's variable is the physical one divided
+    # by it (1 where the problem gives none)
+    x_scale: tuple[float, ...] = ()
+    u_scale: tuple[float, ...] = ()
 
     def block(self, kind: str) -> Block | None:
         for b in self.x_blocks + self.u_blocks:

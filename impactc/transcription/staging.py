@@ -239,20 +239,24 @@ class ClassBuilder:
         points = (0, 1) if place.interval_end else (0,)
         x, u = sym.sym("x", nx), sym.sym("u", nu)
         ps = sym.sym("ps", self.nps0 * len(points) + 1)
-        get = _Getter(x, u, x_blocks, u_blocks, sym)
+        # the solver's variables are the physical ones divided by their scale: every
+        # expression below sees the physical values, the bounds and dynamics are rescaled
+        x_scale, u_scale = self._scales(x_blocks), self._scales(u_blocks)
+        get = _Getter(x * _column(x_scale), u * _column(u_scale), x_blocks, u_blocks, sym)
         params = ps[: self.nps0]
         T = self._horizon(params, get)
         xk, uk, zk = get("x"), get("u", (m.nu,)), get("z", (m.nz,))
         upk = get("up", (self.stage.previous.shape[0],))
         rows, cost = _Rows(), ca.DM(0)
-        bounds = _Bounds(nx, nu, sym)
+        bounds = _Bounds(nx, nu, sym, x_scale, u_scale)
         cursor = _SlackCursor(get("s"))
         t = ps[-1] * T
         x_next = None
         if not place.last:
             local = {kind: get(kind) for kind, _ in self.interval.blocks}
             x_end, quad, residual = self.interval.step(xk, uk, zk, local, params, t, T)
-            x_next = ca.vertcat(x_end, *([uk] if carries_u else []), *([T] if free else []))
+            x_next = ca.vertcat(x_end, *([uk] if carries_u else []),
+                                *([T] if free else [])) / _column(x_scale)
             if any(term.kind == "integral" for term in p.objective):
                 cost = cost + quad
             rows.add(residual, ca.DM.zeros(residual.shape[0]),
@@ -298,7 +302,19 @@ class ClassBuilder:
             constraints=ca.Function(f"{name}_constraints", inputs, [g], labels, ["g"]),
             bounds=ca.Function(f"{name}_bounds", [ps], [*bounds.vectors(), lg, ug], ["ps"],
                                ["lbx", "ubx", "lbu", "ubu", "lg", "ug"]),
-            row_labels=tuple(rows.labels), slacks=tuple(slacks))
+            row_labels=tuple(rows.labels), slacks=tuple(slacks),
+            x_scale=tuple(x_scale.tolist()), u_scale=tuple(u_scale.tolist()))
+
+    def _scales(self, blocks: tuple[Block, ...]) -> np.ndarray:
+        """Each entry's scale in a stage vector laid out in ``blocks``."""
+        m = self.problem.model
+        sx, su, sz = (np.array([v.scale for v in vs]) for vs in (m.states, m.controls,
+                                                                  m.algebraic))
+        of_kind = {"x": sx, "xc": sx, "xe": sx, "up": su, "u": su, "z": sz, "z_next": sz,
+                   "zc": sz}
+        parts = [np.tile(of_kind[b.kind], b.size // max(1, of_kind[b.kind].size))
+                 if b.kind in of_kind else np.ones(b.size) for b in blocks]
+        return np.concatenate(parts) if parts else np.zeros(0)
 
     def _horizon(self, params: Any, get: _Getter) -> Any:
         h = self.problem.horizon
@@ -453,6 +469,10 @@ class _Getter:
         return ca.reshape(part, *b.shape) if len(b.shape) == 2 else part
 
 
+def _column(values: np.ndarray) -> ca.DM:
+    return ca.DM(values.reshape(-1, 1)) if values.size else ca.DM(0, 1)
+
+
 def _soft_sides(c: Constraint) -> tuple[list[int], list[int]]:
     """The entries of a soft constraint with a lower side and with an upper side: every entry
     but those whose bound is the constant -inf (+inf)."""
@@ -484,10 +504,12 @@ class _SlackCursor:
 class _Bounds:
     """Bounds of x and u as expressions of the stage parameters, tightened as they come."""
 
-    def __init__(self, nx: int, nu: int, symbolic: Any):
+    def __init__(self, nx: int, nu: int, symbolic: Any, x_scale: np.ndarray,
+                 u_scale: np.ndarray):
         self.lbx, self.ubx = [ca.DM(-INF)] * nx, [ca.DM(INF)] * nx
         self.lbu, self.ubu = [ca.DM(-INF)] * nu, [ca.DM(INF)] * nu
         self.symbolic = symbolic
+        self.x_scale, self.u_scale = x_scale, u_scale
 
     def set(self, kind: str, index: int, lower: Any, upper: Any, x_blocks: tuple[Block, ...],
             u_blocks: tuple[Block, ...]) -> None:
@@ -495,8 +517,9 @@ class _Bounds:
             for b in blocks:
                 if b.kind == kind:
                     j = b.offset + index
-                    lo[j] = ca.fmax(lo[j], lower)
-                    hi[j] = ca.fmin(hi[j], upper)
+                    scale = (self.x_scale if blocks is x_blocks else self.u_scale)[j]
+                    lo[j] = ca.fmax(lo[j], lower / scale)
+                    hi[j] = ca.fmin(hi[j], upper / scale)
                     return
         raise AssertionError(f"no block {kind}")
 
@@ -554,7 +577,7 @@ def _stage_guess(problem: Problem, c: StageClass, k: int, X: np.ndarray, U: np.n
             value = np.repeat(mid[:, None], b.shape[1], axis=1)
         target = x if b in c.x_blocks else u
         target[b.offset: b.offset + b.size] = np.asarray(value, dtype=float).ravel(order="F")
-    return x, u
+    return x / np.array(c.x_scale), u / np.array(c.u_scale)
 
 
 def stage_form(problem: Problem, method: Method) -> StageOcp:
