@@ -487,3 +487,46 @@ def test_scale_on_an_output_is_a_positioned_error(tmp_path: Path) -> None:
                                                                    "description:"))
     messages = diagnostics_of(path)
     assert any("'scale' applies to states, controls and algebraic states" in m for m in messages)
+
+
+# -- one round of errors -----------------------------------------------------------------------
+
+def test_schema_and_expression_errors_come_in_one_round(tmp_path: Path) -> None:
+    path = edited(tmp_path, "motor", ("  N: 50", "  N: 50\n  bogus: 1"),
+                  ("terminal: (x - x_s).T @ Qf @ (x - x_s)", "terminal: (x - x_s).T @ Qf @ "
+                                                           "(x - y_s)"),
+                  ("  - expr: -10 <= v <= 10", "  - {expr: -10 <= v <= 10, soft: {linear: -1}}"))
+    result = run_cli("check", str(path))
+    assert result.returncode == 1
+    lines = result.stderr.splitlines()
+    text = path.read_text().splitlines()
+
+    def line_of(fragment: str) -> int:
+        return next(n for n, t in enumerate(text, 1) if fragment in t)
+    expected = [(line_of("bogus: 1"), "unknown key 'bogus'"),
+                (line_of("y_s)"), "unknown name 'y_s'"),
+                (line_of("soft: {linear: -1}"), "'linear' must be >= 0")]
+    for line, message in expected:
+        assert sum(f"motor.yaml:{line}:" in entry and message in entry for entry in lines) == 1, \
+            result.stderr
+    assert len(lines) == 3, result.stderr  # each once, nothing that follows from another
+
+
+def test_a_broken_required_key_stops_at_the_schema(tmp_path: Path) -> None:
+    path = edited(tmp_path, "motor", ("  N: 50", "  N: fifty"),
+                  ("terminal: (x - x_s).T @ Qf @ (x - x_s)", "terminal: y_s"))
+    result = run_cli("check", str(path))
+    assert result.returncode == 1 and "'N' must be an integer" in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_a_single_control_named_u_is_no_shadowing(tmp_path: Path) -> None:
+    text = VAN_DER_POL.replace("name: F", "name: u").replace("+ F,", "+ u,").replace(
+        "F**2", "u**2").replace("<= F <=", "<= u <=")
+    (tmp_path / "vdp.yaml").write_text(text)
+    result = run_cli("check", str(tmp_path / "vdp.yaml"))
+    assert result.returncode == 0 and "warning" not in result.stderr, result.stderr
+    (tmp_path / "two.yaml").write_text(text.replace("controls: [{name: u}]",
+                                                    "controls: [{name: u}, {name: w}]"))
+    result = run_cli("check", str(tmp_path / "two.yaml"))
+    assert "warning: the control 'u' hides the built-in 'u'" in result.stderr, result.stderr

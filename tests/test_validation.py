@@ -86,7 +86,11 @@ def test_schema_closes_every_object_with_named_properties() -> None:
         elif isinstance(node, list):
             for sub in node:
                 yield from objects(sub)
-    assert all(o.get("additionalProperties") is False for o in objects(schema()))
+    # closed: no other key, or (a map with a few reserved keys, as initial_guess and its
+    # `file`) every other key's value checked by a schema
+    open_objects = [o for o in objects(schema()) if o.get("additionalProperties") is not False
+                    and not isinstance(o.get("additionalProperties"), dict)]
+    assert not open_objects
 
 
 def test_schema_is_a_valid_draft_2020_12_schema() -> None:

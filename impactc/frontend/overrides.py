@@ -133,4 +133,4 @@ def apply_parameters(validated: ValidatedInput, values: dict[str, Any]) -> Valid
         model_source = Source(validated.model_where.source.file, model_data,
                               validated.model_where.source.nodes)
         where = type(validated.model_where)(model_source, ())
-    return ValidatedInput(source, model_data, where, created)
+    return ValidatedInput(source, model_data, where, created, validated.schema_errors)

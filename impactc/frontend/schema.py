@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 import json
 from importlib import resources
@@ -15,6 +16,7 @@ from impactc.diagnostics import Diagnostic, did_you_mean
 from impactc.frontend.source import JsonPath, Source
 
 SCHEMA_NAME = "impactc.schema.json"
+MAX_PRUNING_ROUNDS = 4  # a key taken out can leave its parent empty, and so on up
 
 
 def schema_text() -> str:
@@ -63,6 +65,41 @@ def check_against_schema(source: Source, data: Any, prefix: JsonPath = (),
     for error in _validator(definition).iter_errors(data):
         diagnostics.append(_to_diagnostic(source, prefix, _most_specific(error)))
     return diagnostics
+
+
+def without_schema_errors(data: Any, definition: str | None = None) -> Any | None:
+    """``data`` with the keys the schema refuses taken out (an unknown key, a wrong optional
+    value, and then what that empties), so that the rest of the file can still be checked:
+    None where that does not give a valid document (a required key or a list entry is
+    wrong)."""
+    pruned = copy.deepcopy(data)
+    for _ in range(MAX_PRUNING_ROUNDS):
+        errors = list(_validator(definition).iter_errors(pruned))
+        if not errors:
+            return pruned
+        for error in errors:
+            error = _most_specific(error)
+            path = tuple(error.absolute_path)
+            if error.validator == "additionalProperties":
+                doomed = [path + (key,) for key in _unknown_keys(error)]
+            elif path and isinstance(path[-1], str):
+                doomed = [path]
+            else:
+                return None
+            for target in doomed:
+                parent = _at(pruned, target[:-1])
+                if isinstance(parent, dict):
+                    parent.pop(target[-1], None)
+    return None
+
+
+def _at(data: Any, path: JsonPath) -> Any:
+    for key in path:
+        try:
+            data = data[key]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return data
 
 
 def _most_specific(error: ValidationError) -> ValidationError:

@@ -52,6 +52,7 @@ BUILTINS = {"x": "the stacked differential states", "u": "the stacked controls",
 def build_problem(validated: ValidatedInput) -> Problem:
     src, data = validated.source, validated.source.data
     errors = Collector()
+    errors.extend(validated.schema_errors)  # one round: the schema's errors with the rest
     _check_name(src, data["name"], errors)
     model_names = declared_names(validated.model_data)
     _check_unique_names(src, data, validated.model_where, model_names, errors)
@@ -65,7 +66,7 @@ def build_problem(validated: ValidatedInput) -> Problem:
     if model is None:
         errors.raise_if_errors()
     assert model is not None
-    _warn_shadowing(validated.model_where, model_names, errors)
+    _warn_shadowing(validated.model_where, model, model_names, errors)
     scope = _problem_scope(model, param_symbols, time)
     previous = symbolic.sym("previous_u", model.nu)
     with_previous = {**scope, PREVIOUS: {"u": previous, **{v.name: previous[i] for i, v in
@@ -160,8 +161,14 @@ def _claim(name: str, kind: str, position: Any, seen: dict[str, str], errors: Co
         seen[name] = kind
 
 
-def _warn_shadowing(where: ModelSource, model_names: dict, errors: Collector) -> None:
+def _warn_shadowing(where: ModelSource, model: Model, model_names: dict,
+                    errors: Collector) -> None:
+    # a single control named u (state x, algebraic state z) is the stacked vector itself
+    same = {"u": ("control", model.nu), "x": ("state", model.nx), "z": ("algebraic state",
+                                                                       model.nz)}
     for name, (kind, path) in model_names.items():
+        if name in same and same[name] == (kind, 1):
+            continue
         if name in BUILTINS:
             errors.warning(where.pos(*path) if kind != "constant" else where.key_pos(*path),
                            f"the {kind} '{name}' hides the built-in '{name}' "
