@@ -530,3 +530,19 @@ def test_a_single_control_named_u_is_no_shadowing(tmp_path: Path) -> None:
                                                     "controls: [{name: u}, {name: w}]"))
     result = run_cli("check", str(tmp_path / "two.yaml"))
     assert "warning: the control 'u' hides the built-in 'u'" in result.stderr, result.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_the_exported_guess_pools_start_from_the_files_guess(tmp_path: Path) -> None:
+    # a matrix parameter's entry, a vector's, the time: the pools hold their values
+    path = edited(tmp_path, "motor", ("parameters:", "initial_guess:\n  theta: x_s[0]*t/T\n"
+                                      "  omega: [" + ", ".join(["-18"] * 51) + "]\n"
+                                      "  v: -1.5*Q[1, 1]\n\nparameters:"))
+    nlp = compile_nlp(path, Overrides())
+    folder = build(nlp, tmp_path / "out", "motor.yaml").directory
+    controller = CompiledController(folder, nlp, nlp.p_default.copy())
+    X = controller.m.get("x_initial_guess")
+    np.testing.assert_allclose(X[0], np.linspace(0, -3, 51), atol=1e-15)
+    np.testing.assert_allclose(X[1], -18)
+    np.testing.assert_allclose(controller.m.get("u_initial_guess"), -1.5)

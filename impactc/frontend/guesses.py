@@ -61,7 +61,7 @@ def _horizon_value(horizon: Horizon, parameters: tuple[Parameter, ...]) -> float
 
 def _value_at(parameter: Parameter, k: int) -> np.ndarray:
     rows = parameter.values.reshape(-1, parameter.size)
-    return rows[min(k, rows.shape[0] - 1)]
+    return rows[min(k, rows.shape[0] - 1)].reshape(parameter.shape, order="F")
 
 
 def initial_guesses(src: Source, data: dict, model: Model, parameters: tuple[Parameter, ...],
