@@ -17,7 +17,7 @@ import click
 
 from impactc import __version__
 from impactc.errors import BuildError, EnvironmentProblem, ProblemError, SolverFailure, UsageError
-from impactc.registries import INTEGRATORS, METHODS
+from impactc.registries import INTEGRATORS, METHODS, TARGETS
 
 EXIT_INPUT, EXIT_ENVIRONMENT, EXIT_SOLVER, EXIT_INTERNAL = 1, 2, 3, 70
 
@@ -207,18 +207,25 @@ def solve(file: str, as_json: bool, plot: str | None, **problem: Any) -> int:
               help="Write a make dependency file: <folder>/manifest.json on every input file.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1,
               help="With several files: how many to build at once.")
+@click.option("--export", "exports", multiple=True, type=click.Choice(list(TARGETS)),
+              help="Also make this target, beyond the problem file's export list (fmu: an "
+                   "FMI 3.0 co-simulation FMU, fmu2: an FMI 2.0 one).")
 @_problem_options
 @_guarded
 def build(files: tuple[str, ...], output: str | None, no_compile: bool, allow_existing: bool,
-          force: bool, depfile: str | None, jobs: int, **problem: Any) -> int:
+          force: bool, depfile: str | None, jobs: int, exports: tuple[str, ...],
+          **problem: Any) -> int:
     """Export problems as self-contained C library folders, compiled and smoke-run."""
     if len(files) > 1:
         if depfile:
             raise click.UsageError("--depfile takes one problem file (one folder per rule)")
         from impactc.batch import build_many
-        return build_many(files, output, jobs, _flags(no_compile, allow_existing, force,
-                                                      problem))
-    return _build_one(files[0], output, no_compile, allow_existing, force, depfile, problem)
+        flags = _flags(no_compile, allow_existing, force, problem)
+        for target in exports:
+            flags += ["--export", target]
+        return build_many(files, output, jobs, flags)
+    return _build_one(files[0], output, no_compile, allow_existing, force, depfile, problem,
+                      exports)
 
 
 def _flags(no_compile: bool, allow_existing: bool, force: bool,
@@ -238,7 +245,9 @@ def _flags(no_compile: bool, allow_existing: bool, force: bool,
 
 
 def _build_one(file: str, output: str | None, no_compile: bool, allow_existing: bool,
-               force: bool, depfile: str | None, options: dict[str, Any]) -> int:
+               force: bool, depfile: str | None, options: dict[str, Any],
+               exports: tuple[str, ...] = ()) -> int:
+    from dataclasses import replace
     from pathlib import Path
 
     from impactc.export.build import MANIFEST, up_to_date
@@ -246,6 +255,8 @@ def _build_one(file: str, output: str | None, no_compile: bool, allow_existing: 
     from impactc.pipeline import export
     from impactc.transcription import transcribe
     checked = _load(file, **options)
+    if exports:
+        checked = replace(checked, export=tuple(dict.fromkeys(checked.export + exports)))
     target = Path(output) if output else Path("build") / checked.name
     if depfile:
         _write_depfile(depfile, depfile_text(str(target / MANIFEST), checked.inputs))

@@ -159,8 +159,12 @@ TARGETS: dict[str, TargetInfo] = {
                                     ("matlab/class.m.j2", "{class_name}.m"),
                                     ("matlab/build_mex.m.j2", "build_{name}_mex.m"),
                                     ("matlab/hello_world.m.j2", "hello_world_{name}.m"))),
+    # FMI co-simulation units of the controller: packed once the folder is compiled (build.py)
+    "fmu": TargetInfo("fmu", (("fmu/fmi3.c.j2", "{name}_fmi3.c"),)),
+    "fmu2": TargetInfo("fmu2", (("fmu/fmi2.c.j2", "{name}_fmi2.c"),)),
 }
-DEFAULT_TARGETS = tuple(TARGETS)
+# what a problem file that names no export gets: the FMUs are asked for
+DEFAULT_TARGETS = ("c", "python", "simulink", "matlab")
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from impactc.errors import BuildError, EnvironmentProblem, SolverFailure, UsageError
-from impactc.export import codegen, toolchain
+from impactc.export import codegen, fmu, toolchain
 from impactc.export.backends import Backend, backend_for
 from impactc.export.fingerprint import fingerprint
 from impactc.export.render import manifest, render_targets, view
@@ -169,6 +169,9 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
     if compile_and_run:
         start = time.perf_counter()
         toolchain.make(directory)
+        for version, target in ((3, "fmu"), (2, "fmu2")):
+            if target in targets:  # the archive holds the binary: only a compiled build has it
+                fmu.package(nlp, directory, version)
         report.compile_time = time.perf_counter() - start
         for target in targets if smoke else []:
             for step in TARGETS[target].after_compile:

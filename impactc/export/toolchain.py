@@ -74,8 +74,12 @@ def make_products(name: str, directory: Path) -> list[str]:
     the two libraries and the hello world."""
     sources = [p for p in directory.glob("*.c") if not p.name.startswith("hello_world_")
                and p.stem in (name, f"{name}_casadi")]
+    fmus = [f"{name}_fmi{v}{suffix}" for v in (3, 2) if (directory / f"{name}_fmi{v}.c").exists()
+            for suffix in (".o", ".so")]
+    packed = [f for f, v in ((f"{name}.fmu", 3), (f"{name}_fmi2.fmu", 2))
+              if (directory / f"{name}_fmi{v}.c").exists()]
     return sorted([f"{p.stem}.o" for p in sources] + [f"lib{name}.a", f"lib{name}.so",
-                                                       f"hello_world_{name}"])
+                                                       f"hello_world_{name}"] + fmus + packed)
 
 
 def sizeof_struct(directory: Path, name: str) -> int:
