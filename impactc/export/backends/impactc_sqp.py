@@ -58,6 +58,11 @@ def _symbols(c: StageClass) -> tuple[Any, ...]:
             sym.sym("lam", c.nx_next), sym.sym("mu", c.ng), sym.sym("sigma"))
 
 
+# CasADi's common-subexpression elimination: the derivatives of an integrator repeat whole
+# subtrees (RK4's stages in its Hessian), which it computes once
+CSE = {"cse": True}
+
+
 def class_functions(c: StageClass, exact_hessian: bool = True) -> dict[str, ca.Function]:
     """The class's eval, jac, hess and bounds functions (named generically: renamed when
     placed). jac and hess are apart so that a convergence test needs no Hessian."""
@@ -75,11 +80,11 @@ def class_functions(c: StageClass, exact_hessian: bool = True) -> dict[str, ca.F
     hess = [H[:nx, :nx], H[nx:, :nx], H[nx:, nx:]]
     return {
         "eval": ca.Function("eval", [x, u, ps], [F, cost, g], ["x", "u", "ps"],
-                            ["F", "l", "g"]),
+                            ["F", "l", "g"], CSE),
         "jac": ca.Function("jacobians", [x, u, ps], [ca.densify(e) for e in jac], ["x", "u", "ps"],
-                           ["F", "A", "B", "l", "lx", "lu", "g", "Gx", "Gu"]),
+                           ["F", "A", "B", "l", "lx", "lu", "g", "Gx", "Gu"], CSE),
         "hess": ca.Function("hessian", [x, u, ps, lam, mu, sigma], [ca.densify(e) for e in hess],
-                            ["x", "u", "ps", "lam", "mu", "sigma"], ["Hxx", "Hux", "Huu"]),
+                            ["x", "u", "ps", "lam", "mu", "sigma"], ["Hxx", "Hux", "Huu"], CSE),
         "bounds": c.bounds,
     }
 
