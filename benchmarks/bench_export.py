@@ -247,18 +247,25 @@ def table(rows: list[Row]) -> list[str]:
 
 def scaling(rows: list[Row]) -> list[str]:
     lines = ["The closed loop of 300 steps spans 300 T/N seconds: at N 200 it is all transient, "
-             "at N 50 mostly at rest, so the SQP iterations per step differ; the time per SQP "
-             "iteration is the measure of the solver's cost in N.", "",
-             "| problem | solver | median per step: N 200 / N 50 | per SQP iteration: "
-             "N 200 / N 50 (target ≤ 4.5) |", "|---|---|---|---|"]
+             "at N 50 mostly at rest, so the SQP and QP iterations per step differ; the time per "
+             "QP iteration (a Riccati pass or a few, with the step's derivatives) is the measure "
+             "of the solver's cost in N.", "",
+             "| problem | solver | median per step: N 200 / N 50 | per SQP iteration | "
+             "per QP iteration (target ≤ 4.5) | QP iterations per step at N 50, N 200 |",
+             "|---|---|---|---|---|---|"]
     for problem in ("motor", "cart_pendulum"):
         for label in (SQP, QRQP):
             a, b = find(rows, problem, label, 50), find(rows, problem, label, 200)
             if a and b:
+                ta, tb = a.timing, b.timing
+                per_qp = f"{tb['us_per_qp_iteration'] / ta['us_per_qp_iteration']:.2f}" if \
+                    ta.get("us_per_qp_iteration") and tb.get("us_per_qp_iteration") else "—"
+                counts = f"{ta['mean_qp_iterations']:.2f}, {tb['mean_qp_iterations']:.2f}" if \
+                    per_qp != "—" else "—"
                 lines.append(f"| {problem} | {label} | "
-                             f"{b.timing['median_us'] / a.timing['median_us']:.2f} | "
-                             f"{b.timing['us_per_iteration'] / a.timing['us_per_iteration']:.2f}"
-                             " |")
+                             f"{tb['median_us'] / ta['median_us']:.2f} | "
+                             f"{tb['us_per_iteration'] / ta['us_per_iteration']:.2f} | "
+                             f"{per_qp} | {counts} |")
     return lines
 
 

@@ -20,6 +20,7 @@
 
 int main(int argc, char** argv) {
   int steps = argc > 1 ? atoi(argv[1]) : 200, step, i, failures = 0, iterations = 0;
+  long qp_iterations = 0;
   double total = 0.0;
   double x[64], x_next[64], u[64], *times = (double*)malloc(sizeof(double) * (size_t)steps);
   API(struct)* m = API(initialize)(NULL, NULL);
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
     times[step] = now() - t0;
     if (step > 0) {
       iterations += API(get_stats)(m)->iterations;
+      qp_iterations += API(get_stats)(m)->qp_iterations;
       total += times[step];
     }
     API(get)(m, "u_opt", IMPACT_ALL, 0, u, IMPACT_FULL);
@@ -45,10 +47,13 @@ int main(int argc, char** argv) {
   }
   qsort(times + 1, (size_t)(steps - 1), sizeof(double), compare); /* step 0 is a cold start */
   /* the warm steps only: step 0 is a cold start */
-  printf("median_us %.2f max_us %.2f mean_iterations %.2f us_per_iteration %.2f failures %d "
-         "static_bytes %lu\n", 1e6 * times[1 + (steps - 1) / 2], 1e6 * times[steps - 1],
+  printf("median_us %.2f max_us %.2f mean_iterations %.2f us_per_iteration %.2f "
+         "mean_qp_iterations %.2f us_per_qp_iteration %.2f failures %d static_bytes %lu\n",
+         1e6 * times[1 + (steps - 1) / 2], 1e6 * times[steps - 1],
          (double)iterations / (steps - 1), iterations ? 1e6 * total / iterations : 0.0,
-         failures, (unsigned long)sizeof(*m));
+         (double)qp_iterations / (steps - 1),
+         qp_iterations ? 1e6 * total / (double)qp_iterations : 0.0, failures,
+         (unsigned long)sizeof(*m));
   API(destroy)(m);
   free(times);
   return 0;
