@@ -269,6 +269,28 @@ def scaling(rows: list[Row]) -> list[str]:
     return lines
 
 
+# what the profile below says would close the targets that are missed (not measured here)
+CLOSING = [
+    "What would close the missed targets, from the profile below:",
+    "",
+    "- the motor (tiny stages): the dense kernels are 40 % of its instructions, loops sized at "
+    "run time around 2x2 and 1x2 blocks; kernels specialized to the stage sizes at compile "
+    "time (the generated header knows them) would remove most of that;",
+    "- the QP's self-check (9 % on the motor) could run only where the factorization was "
+    "regularized or ill-conditioned, and the residual test (12 %) could reuse the QP's "
+    "gradients instead of a second evaluation;",
+    "- the cart pendulum and the chain (exact Hessian): the Hessians of the RK4 step are 39 % "
+    "of the cart pendulum's instructions and most of its generated C and build time; a "
+    "Hessian by forward-over-adjoint AD of the integrator instead of a symbolic one, or the "
+    "Gauss-Newton option, which is within 1.5x of the cart pendulum target and meets the "
+    "chain's within noise;",
+    "- the cart pendulum at N 200: the cost per QP iteration is linear (see above) but the "
+    "QP iterations per step grow in the transient (the active set's 6 changes run out and the "
+    "interior point takes over); a warm start shifted by a stage is the option to try "
+    "(`--option shift=true`).",
+]
+
+
 def targets(rows: list[Row]) -> list[str]:
     lines = ["| target | limit | measured | met? |", "|---|---|---|---|"]
     for what, problem, label, N, key, limit, unit in TARGETS:
@@ -335,7 +357,7 @@ def main() -> None:
              "runtime, generated functions); static bytes: the controller's struct, all the "
              "memory a solve uses (no heap).", "", *table(rows), "",
              "## Linear in the horizon", "", *scaling(rows), "",
-             "## Issue 9's targets", "", *targets(rows), "",
+             "## Issue 9's targets", "", *targets(rows), "", *CLOSING, "",
              "## IMPACT's export (impact-meco, sqpmethod + qrqp, its default -O1 build)", "",
              *impact_table(theirs, rows), "",
              "## Where a step's time goes (callgrind)", "", *profile_table(profiles)]
