@@ -282,8 +282,8 @@ CLOSING = [
     "- the cart pendulum and the chain (exact Hessian): the Hessians of the RK4 step are 39 % "
     "of the cart pendulum's instructions and most of its generated C and build time; a "
     "Hessian by forward-over-adjoint AD of the integrator instead of a symbolic one, or the "
-    "Gauss-Newton option, which is within 1.5x of the cart pendulum target and meets the "
-    "chain's within noise;",
+    "Gauss-Newton option, which is within 1.5x of the cart pendulum target and within 5 % of "
+    "the chain's;",
     "- the cart pendulum at N 200: the cost per QP iteration is linear (see above) but the "
     "QP iterations per step grow in the transient (the active set's 6 changes run out and the "
     "interior point takes over); a warm start shifted by a stage is the option to try "
