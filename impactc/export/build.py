@@ -169,9 +169,8 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
     if compile_and_run:
         start = time.perf_counter()
         toolchain.make(directory)
-        for version, target in ((3, "fmu"), (2, "fmu2")):
-            if target in targets:  # the archive holds the binary: only a compiled build has it
-                fmu.package(nlp, directory, version)
+        for version in fmu.fmi_versions(targets):  # the archive holds the compiled binary
+            fmu.package(nlp, directory, version)
         report.compile_time = time.perf_counter() - start
         for target in targets if smoke else []:
             for step in TARGETS[target].after_compile:

@@ -22,6 +22,9 @@ from lxml import etree
 from impactc import __version__
 from impactc.transcription.nlp import Nlp
 
+# the FMI version each export target makes
+FMI_TARGETS = ((3, "fmu"), (2, "fmu2"))
+
 # what each variable is, as the C wrapper's table says it (fmu_common.c.j2)
 TIME, STATE, PARAMETER, CONTROL, STATUS, ITERATIONS, SOLVE_TIME = range(7)
 
@@ -146,6 +149,15 @@ def model_description(nlp: Nlp, version: int) -> bytes:
     return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
 
 
+def fmi_versions(exports: tuple[str, ...] | list[str]) -> list[int]:
+    """The FMI versions an export list asks for."""
+    return [version for version, target in FMI_TARGETS if target in exports]
+
+
+def archive_name(name: str, version: int) -> str:
+    return f"{_identifier(name, version)}.fmu"
+
+
 def _identifier(name: str, version: int) -> str:
     return name if version == 3 else f"{name}_fmi2"
 
@@ -240,7 +252,7 @@ def package(nlp: Nlp, directory: Path, version: int) -> Path:
     sources = [wrapper, f"{name}.c", f"{name}_casadi.c"]
     headers = [f"{name}.h", f"{name}_casadi.h"] + \
         sorted(p.name for p in directory.glob("impactc_*.[ch]") if p.is_file())
-    archive = directory / (f"{name}.fmu" if version == 3 else f"{name}_fmi2.fmu")
+    archive = directory / archive_name(name, version)
     with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("modelDescription.xml", model_description(nlp, version))
         zf.write(directory / f"{name}_fmi{version}.so",

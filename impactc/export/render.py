@@ -14,7 +14,7 @@ import numpy as np
 from impactc import __version__
 from impactc.export.backends import Backend
 from impactc.export.codegen import GeneratedCode
-from impactc.export.fmu import FMI2_STUBS, FMI3_STUBS, fmu_view
+from impactc.export.fmu import FMI2_STUBS, FMI3_STUBS, fmi_versions, fmu_view
 from impactc.export.simulink import sfunction_view, slx_blocks, write_slx
 from impactc.registries import POOLS, TARGETS
 from impactc.transcription.nlp import Nlp
@@ -132,8 +132,9 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str, backend: Backend) -> d
         "integrator": nlp.method.integrator, "sample_time": problem.sample_time,
         "casadi_source": code.source, "casadi_header": code.header,
         "exports": list(problem.export),
-        "fmi_versions": [v for v, target in ((3, "fmu"), (2, "fmu2")) if target in problem.export],
-        "fmu": {**fmu_view(nlp), "stubs3": FMI3_STUBS, "stubs2": FMI2_STUBS},
+        "fmi_versions": fmi_versions(problem.export),
+        "fmu": {**fmu_view(nlp), "stubs3": FMI3_STUBS, "stubs2": FMI2_STUBS}
+        if fmi_versions(problem.export) else {},
         **backend.view(nlp, code),
     }
     result["solver"] = backend.name

@@ -13,6 +13,7 @@ import tempfile
 from pathlib import Path
 
 from impactc.errors import BuildError, EnvironmentProblem, SolverFailure
+from impactc.export.fmu import archive_name
 
 # a hello world's exit codes: its first solve did not succeed; a later step of its closed loop
 # did not (the library works; the MPC's loop is another matter); 1: the API refused a call
@@ -74,12 +75,11 @@ def make_products(name: str, directory: Path) -> list[str]:
     the two libraries and the hello world."""
     sources = [p for p in directory.glob("*.c") if not p.name.startswith("hello_world_")
                and p.stem in (name, f"{name}_casadi")]
-    fmus = [f"{name}_fmi{v}{suffix}" for v in (3, 2) if (directory / f"{name}_fmi{v}.c").exists()
-            for suffix in (".o", ".so")]
-    packed = [f for f, v in ((f"{name}.fmu", 3), (f"{name}_fmi2.fmu", 2))
-              if (directory / f"{name}_fmi{v}.c").exists()]
+    versions = [v for v in (3, 2) if (directory / f"{name}_fmi{v}.c").exists()]
+    fmus = [f"{name}_fmi{v}{suffix}" for v in versions for suffix in (".o", ".so")] + \
+        [archive_name(name, v) for v in versions]
     return sorted([f"{p.stem}.o" for p in sources] + [f"lib{name}.a", f"lib{name}.so",
-                                                       f"hello_world_{name}"] + fmus + packed)
+                                                       f"hello_world_{name}"] + fmus)
 
 
 def sizeof_struct(directory: Path, name: str) -> int:

@@ -17,7 +17,7 @@ import numpy as np
 from impactc.diagnostics import did_you_mean
 from impactc.errors import Collector
 from impactc.frontend.expressions import ExprError, parse_expression
-from impactc.frontend.problem import Guess, Horizon, Model, Parameter
+from impactc.frontend.problem import Guess, Horizon, Model, Parameter, nominal_horizon
 from impactc.frontend.source import Source
 
 GUESS_FILE_LIMIT = 4 * 1024 * 1024
@@ -32,9 +32,8 @@ class _Grid:
         self.N = N
         self.time = time
         self.params = parameters
-        self.scope = {**time, "pi": math.pi, **model.constants,
-                      **{p.name: p.symbol for p in parameters}}
-        self.T = _horizon_value(horizon, parameters)
+        self.scope = {**time, **model.constants, **{p.name: p.symbol for p in parameters}}
+        self.T = nominal_horizon(horizon, parameters)
 
     def evaluate(self, text: str, points: int) -> np.ndarray:
         """``text`` at k = 0..points-1; raises ExprError."""
@@ -48,15 +47,6 @@ class _Grid:
             args = [k * self.T / self.N, self.T] + [_value_at(p, k) for p in self.params]
             out[k] = float(function(*args))
         return out
-
-
-def _horizon_value(horizon: Horizon, parameters: tuple[Parameter, ...]) -> float:
-    if horizon.kind == "fixed":
-        return horizon.value
-    if horizon.kind == "free":
-        return horizon.guess
-    match = [p for p in parameters if p.name == horizon.parameter]
-    return float(match[0].values.ravel()[0]) if match else 1.0
 
 
 def _value_at(parameter: Parameter, k: int) -> np.ndarray:

@@ -158,6 +158,18 @@ class SolverConfig:
 U_PREV = "u_prev"  # the parameter previous(u) takes at k = 0
 
 
+def nominal_horizon(horizon: Horizon, parameters: tuple[Parameter, ...]) -> float:
+    """The horizon length the problem file gives: fixed, the free T's guess, or the default
+    value of the horizon parameter."""
+    if horizon.kind == "fixed":
+        return horizon.value
+    if horizon.kind == "parameter":
+        # (1 while an unknown horizon parameter is still being reported)
+        match = [p for p in parameters if p.name == horizon.parameter]
+        return float(match[0].values[0, 0]) if match else 1.0
+    return horizon.guess
+
+
 @dataclass(frozen=True)
 class Problem:
     name: str
@@ -187,14 +199,7 @@ class Problem:
 
     @property
     def nominal_T(self) -> float:
-        """The horizon length the problem file gives: fixed, the free T's guess, or the default
-        value of the horizon parameter."""
-        h = self.horizon
-        if h.kind == "fixed":
-            return h.value
-        if h.kind == "parameter":
-            return float(self.parameter(h.parameter).values[0, 0])
-        return h.guess
+        return nominal_horizon(self.horizon, self.parameters)
 
     @property
     def sample_time(self) -> float:

@@ -311,7 +311,7 @@ def _with_u_prev(src: Source, data: dict, model: Model, parameters: tuple[Parame
     nu = model.nu
     value = np.zeros((1, nu))
     if given is not None:
-        array = np.asarray(given, dtype=float) if _as_array(given) is not None else None
+        array = _as_array(given)
         if array is None or array.size != nu or not np.all(np.isfinite(array)):
             raise UsageError(f"--set {U_PREV}: the control applied last has {nu} finite "
                              f"number{'s' if nu > 1 else ''}")
@@ -524,11 +524,7 @@ def _method(src: Source, data: dict, model_data: dict, errors: Collector) -> Met
                            f"'{key}' applies to collocation (direct_collocation, or the "
                            f"collocation integrator); the {integrator} integrator ignores it")
     N, steps = spec["N"], spec.get("steps", 1)
-    for key, value, limit in (("N", N, limits.MAX_INTERVALS),
-                              ("steps", steps, limits.MAX_STEPS)):
-        if limits.over(value, limit):
-            errors.error(src.pos(("method", key)), f"{key} = {value:,d} is above impactc's limit "
-                         f"of {limit:,d} ({limits.LIFT})")
+    _check_method_limits(src, spec, errors)
     return Method(type=kind, N=N, integrator=integrator, steps=steps,
                   degree=spec.get("degree", 3), scheme=spec.get("scheme", "radau"))
 
@@ -542,11 +538,16 @@ def _discrete_method(src: Source, spec: dict, kind: str, errors: Collector) -> M
         if key in spec:
             errors.error(src.key_pos(("method", key)), f"a discrete model steps once per "
                          f"interval by its own equations: '{key}' does not apply")
-    N = spec["N"]
-    if limits.over(N, limits.MAX_INTERVALS):
-        errors.error(src.pos(("method", "N")), f"N = {N:,d} is above impactc's limit "
-                     f"of {limits.MAX_INTERVALS:,d} ({limits.LIFT})")
-    return Method(type=kind, N=N, integrator="discrete")
+    _check_method_limits(src, spec, errors)
+    return Method(type=kind, N=spec["N"], integrator="discrete")
+
+
+def _check_method_limits(src: Source, spec: dict, errors: Collector) -> None:
+    for key, limit in (("N", limits.MAX_INTERVALS), ("steps", limits.MAX_STEPS)):
+        value = spec.get(key, 1)
+        if limits.over(value, limit):
+            errors.error(src.pos(("method", key)), f"{key} = {value:,d} is above impactc's limit "
+                         f"of {limit:,d} ({limits.LIFT})")
 
 
 def _solver(src: Source, data: dict, errors: Collector) -> SolverConfig:

@@ -61,8 +61,10 @@ def shooting_interval(stage: Stage, method: Method) -> Interval:
 
 def _inner_points(stage: Stage, method: Method) -> tuple[ca.Function | None, int]:
     """A shooting interval's inner points: where its integration steps meet, or its
-    collocation points."""
+    collocation points (built only for a problem with a `grid: integrator` constraint)."""
     N, steps = method.N, method.steps
+    if not any(c.grid == "integrator" for c in stage.problem.constraints):
+        return None, 0
     if method.integrator == "collocation":
         return (integrators.collocation_points(stage, N, steps, method.degree, method.scheme),
                 method.degree * steps)
@@ -476,10 +478,8 @@ def _column(values: np.ndarray) -> ca.DM:
 def _soft_sides(c: Constraint) -> tuple[list[int], list[int]]:
     """The entries of a soft constraint with a lower side and with an upper side: every entry
     but those whose bound is the constant -inf (+inf)."""
-    def sides(bound: Any, infinite: float) -> list[int]:
-        n = c.expr.shape[0]
-        bound = ca.repmat(bound, n, 1) if bound.shape[0] == 1 and n > 1 else bound
-        return [j for j in range(n) if _constant_entry(bound[j]) != infinite]
+    def sides(bound: Any, infinite: float) -> list[int]:  # the bounds have the expr's shape
+        return [j for j in range(c.expr.shape[0]) if _constant_entry(bound[j]) != infinite]
     return sides(c.lower, -INF), sides(c.upper, INF)
 
 
