@@ -54,7 +54,10 @@ class BuildReport:
 
 
 def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True,
-          allow_existing: bool = False, smoke: bool = True) -> BuildReport:
+          allow_existing: bool = False, smoke: bool = True,
+          library_only: bool = False) -> BuildReport:
+    """Export nlp into output. library_only: compile the shared library alone (no smoke run,
+    no hello world), as the compiled cache needs it."""
     backend, note = backend_for(nlp)  # refuse before anything is written
     output = output.resolve()
     owned = claim(output, Path(nlp.problem.file), allow_existing)
@@ -65,7 +68,8 @@ def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True
         raise EnvironmentProblem(f"cannot write the output folder {output}: "
                                  f"{err.strerror or err}") from None
     try:
-        report = _build_into(nlp, backend, staging, source_name, compile_and_run, smoke)
+        report = _build_into(nlp, backend, staging, source_name, compile_and_run, smoke,
+                             library_only)
         report.note = note
         try:
             install(staging, output, owned)
@@ -156,7 +160,8 @@ def install(staging: Path, output: Path, owned: set[str]) -> None:
 
 
 def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
-                compile_and_run: bool, smoke: bool = True) -> BuildReport:
+                compile_and_run: bool, smoke: bool = True,
+                library_only: bool = False) -> BuildReport:
     start = time.perf_counter()
     code = codegen.generate(nlp.problem.name, backend.functions(nlp), directory)
     for name in backend.runtime:  # the runtime is copied as it is
@@ -166,7 +171,11 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
     render_targets(view_, targets, directory)
     report = BuildReport(directory, generate_time=time.perf_counter() - start,
                          solver=backend.name)
-    if compile_and_run:
+    if compile_and_run and library_only:
+        start = time.perf_counter()
+        toolchain.make(directory, [f"lib{nlp.problem.name}.so"])
+        report.compile_time = time.perf_counter() - start
+    elif compile_and_run:
         start = time.perf_counter()
         toolchain.make(directory)
         for version in fmu.fmi_versions(targets):  # the archive holds the compiled binary

@@ -44,9 +44,9 @@ def c_compiler() -> str:
     return compiler
 
 
-def make(directory: Path, jobs: int = 2) -> str:
+def make(directory: Path, targets: list[str] | None = None, jobs: int = 2) -> str:
     c_compiler()
-    return run(["make", f"-j{jobs}"], directory)
+    return run(["make", f"-j{jobs}", *(targets or [])], directory)
 
 
 def run_hello_world_c(directory: Path, name: str) -> str:

@@ -10,11 +10,9 @@ Parameters follow a schedule; an input disturbance can be added to the plant's i
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import statistics
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,7 +23,6 @@ import numpy as np
 
 from impactc.diagnostics import Diagnostic, Position, did_you_mean
 from impactc.errors import Collector, ProblemError, UsageError
-from impactc.export.render import class_name
 from impactc.frontend.external_models import symbolic_type
 from impactc.frontend.model import build_model, time_names
 from impactc.frontend.problem import U_PREV
@@ -288,12 +285,8 @@ class CompiledController:
                                            f"no Python bindings {name}.py in this folder "
                                            "(impactc build writes them)")])
         _check_built_from(directory, nlp)
-        spec = importlib.util.spec_from_file_location(f"impactc_compiled_{name}", module_path)
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = module
-        spec.loader.exec_module(module)
-        self.m = getattr(module, class_name(name))()
+        from impactc.solve.compiled import load_controller
+        self.m = load_controller(directory, name)
         self.m.set("p", p)
 
     def set_parameter(self, name: str, value: Any) -> None:
