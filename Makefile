@@ -5,7 +5,7 @@ PY      := $(VENV)/bin/python
 IMPACTC := $(VENV)/bin/impactc
 STAMP   := $(VENV)/.installed
 
-.PHONY: install test test-fast demo lint bench offset-free fuzz clean
+.PHONY: install test test-fast test-profile demo lint bench offset-free fuzz clean
 
 install: $(STAMP)
 
@@ -14,11 +14,20 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
 	touch $(STAMP)
 
+# both cores (pytest-xdist); the 25 slowest tests at the end of every run, CI's log included
+PYTEST := $(PY) -m pytest -q -n 2 --durations=25
+# what needs none of these: C, long runs, Octave, sanitizers, QEMU
+FAST := not (c or slow or octave or sanitize or qemu)
+
 test: install
-	$(PY) -m pytest -q
+	$(PYTEST)
 
 test-fast: install
-	$(PY) -m pytest -q -m "not slow"
+	$(PYTEST) -m "$(FAST)"
+
+# every test's duration, slowest first
+test-profile: install
+	$(PY) -m pytest -q -n 2 --durations=0
 
 demo: install
 	$(IMPACTC) check problems/motor.yaml

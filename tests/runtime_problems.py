@@ -6,27 +6,9 @@ solved directly (equality-constrained LQ), or handed to clarabel and piqp (inequ
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
-
-ROOT = Path(__file__).resolve().parent.parent
-RUNTIME = ROOT / "impactc" / "export" / "runtime"
-STRICT = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror"]
-SANITIZE = ["-g", "-O1", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
-            "-fno-sanitize-recover=undefined"]
-
-
-def compile_program(source: Path, out: Path, sanitize: bool = True) -> Path:
-    flags = SANITIZE if sanitize else ["-O2"]
-    cc = shutil.which("cc") or "cc"
-    result = subprocess.run([cc, *STRICT, *flags, f"-I{RUNTIME}", "-o", str(out), str(source),
-                             "-lm"], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
-    return out
 
 
 @dataclass

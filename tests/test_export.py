@@ -3,7 +3,6 @@ numbers agree with the Python solve; memory, dependencies and the C API are chec
 
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess
@@ -12,49 +11,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c_programs import C_TESTS, STRICT, loop_program, parse_loop, program_for, sh
 
 from impactc.export.build import build
 from impactc.simulate.closed_loop import closed_loop
 from impactc.solve.solver import Solver
 
-from conftest import GENERABLE, ROOT, nlp_of, run_cli
+from conftest import GENERABLE, nlp_of, run_cli, run_process
 
-pytestmark = [pytest.mark.slow,
+pytestmark = [pytest.mark.c,
               pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
-
-C_TESTS = ROOT / "tests" / "c"
-STRICT = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror"]
-def sh(command: list[str], cwd: Path) -> str:
-    result = subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stdout + result.stderr
-    return result.stdout
-
-
-def loop_program(folder: Path, name: str) -> Path:
-    exe = folder / "run_loop"
-    if not exe.exists():
-        sh(["cc", *STRICT, "-O2", f"-DPREFIX={name}", f'-DHEADER="{name}.h"', f"-I{folder}",
-            "-o", str(exe), str(C_TESTS / "run_loop.c"), str(folder / f"lib{name}.a"), "-lm"],
-           folder)
-    return exe
-
-
-def parse_loop(text: str) -> dict[str, list]:
-    parsed: dict[str, list] = {"status": [], "iterations": [], "objective": [], "u": [], "x": []}
-    for line in text.splitlines():
-        words = line.split()
-        if words[0] == "step":
-            parsed["status"].append(int(words[3]))
-            parsed["iterations"].append(int(words[5]))
-            parsed["objective"].append(float(words[7]))
-            parsed["u"].append([float(v) for v in words[9:]])
-        elif words[0] == "x":
-            parsed["x"].append([float(v) for v in words[1:]])
-        elif words[0] == "x_opt":
-            parsed["x_opt"] = [float(v) for v in words[1:]]
-        elif words[0] == "T":
-            parsed["T"] = [float(words[1])]
-    return parsed
 
 
 @pytest.mark.parametrize("name", sorted(GENERABLE))
@@ -73,8 +39,8 @@ def test_c_solution_equals_impactc_solve(name: str, exported: dict[str, Path]) -
 
 
 @pytest.mark.parametrize("name", ["motor", "cart_pendulum"])
-def test_closed_loop_c_and_python_bindings_equal_casadi(name: str,
-                                                        exported: dict[str, Path]) -> None:
+def test_closed_loop_c_and_python_bindings_equal_casadi(name: str, exported: dict[str, Path],
+                                                        tmp_path: Path) -> None:
     folder, steps = exported[name], 100
     nlp = nlp_of(name)
     x0 = nlp.problem.parameter(nlp.problem.x_current).values[0]
@@ -91,7 +57,7 @@ def test_closed_loop_c_and_python_bindings_equal_casadi(name: str,
               "    u = m.get('u_opt', stage=0)\n    x = m.simulate(x, u)\n"
               "    X.append(x); U.append(u)\n"
               "np.save(sys.argv[1], np.hstack([np.array(U), np.array(X)]))\n")
-    out = folder / "loop.npy"
+    out = tmp_path / "loop.npy"
     sh([sys.executable, "-c", script, str(out)], folder)
     data = np.load(out)
     nu = nlp.problem.model.nu
@@ -101,11 +67,8 @@ def test_closed_loop_c_and_python_bindings_equal_casadi(name: str,
 
 def test_no_heap_use_while_solving(exported: dict[str, Path]) -> None:
     folder = exported["motor"]
-    exe = folder / "malloc_count"
     wrap = [f"-Wl,--wrap={f}" for f in ("malloc", "calloc", "realloc", "free")]
-    sh(["cc", *STRICT, "-O2", f"-I{folder}", "-o", str(exe), str(C_TESTS / "malloc_count.c"),
-        str(folder / "libmotor.a"), "-lm", *wrap], folder)
-    out = sh([str(exe)], folder)
+    out = sh([str(program_for(folder, "motor", "malloc_count.c", *wrap))], folder)
     assert "allocations in initialize: 1" in out  # the one calloc of the controller
     assert "allocations during 100 closed-loop steps: 0" in out
     assert "failed solves: 0" in out
@@ -127,9 +90,7 @@ def test_static_memory_build_allocates_nothing(exported: dict[str, Path], tmp_pa
 
 def test_c_api_contract(exported: dict[str, Path]) -> None:
     folder = exported["motor"]
-    exe = folder / "api_checks"
-    sh(["cc", *STRICT, "-O2", f"-I{folder}", "-o", str(exe), str(C_TESTS / "api_checks.c"),
-        str(folder / "libmotor.a"), "-lm"], folder)
+    exe = program_for(folder, "motor", "api_checks.c")
     result = subprocess.run([str(exe)], cwd=folder, capture_output=True, text=True, timeout=60)
     assert "FAIL" not in result.stdout, result.stdout
     assert result.returncode == 0 and "0 failures" in result.stdout
@@ -225,10 +186,8 @@ def test_failed_build_leaves_the_earlier_output(tmp_path: Path) -> None:
     first = run_cli("build", "problems/motor.yaml", "-o", str(out), "--no-compile")
     assert first.returncode == 0, first.stderr
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    env_cc = dict(os.environ)
-    result = subprocess.run([sys.executable, "-m", "impactc", "build", "problems/motor.yaml",
-                             "-o", str(out)], cwd=ROOT, capture_output=True, text=True,
-                            env={**env_cc, "CC": "/nonexistent/cc"}, timeout=600)
+    result = run_process("build", "problems/motor.yaml", "-o", str(out),
+                         env={"CC": "/nonexistent/cc"})
     assert result.returncode == 2 and "no C compiler: '/nonexistent/cc'" in result.stderr
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert [p.name for p in tmp_path.iterdir()] == ["motor"]  # no staging folder left

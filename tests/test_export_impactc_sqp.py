@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_export import C_TESTS, STRICT, loop_program, parse_loop, sh
+from c_programs import C_TESTS, SANITIZE, STRICT, loop_program, parse_loop, program_for, sh
 
 from impactc.export.build import build
 from impactc.frontend.overrides import Overrides
@@ -24,7 +24,7 @@ from impactc.solve.solver import Solver
 
 from conftest import ROOT, run_cli
 
-pytestmark = [pytest.mark.slow,
+pytestmark = [pytest.mark.c,
               pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
 
 # the problems the qrqp export fails on (max_iter, another local optimum, a stall), and two
@@ -43,11 +43,24 @@ def nlp_for(name: str, **extra):
                        Overrides(solver="impactc_sqp", solver_options=options, **extra))
 
 
-@pytest.fixture(scope="module")
-def folders(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("impactc_sqp")
-    return {name: build(nlp_for(name), root / name, f"{name}.yaml").directory
-            for name in BUILDS}
+class Folders(dict):
+    """The BUILDS, each exported when a test first asks for it (once per session)."""
+
+    def __init__(self, builds):
+        super().__init__()
+        self.builds = builds
+
+    def __missing__(self, name: str) -> Path:
+        problem = name.removesuffix("_rti").removesuffix("_tight")
+        folder = self.builds.folder(f"impactc_sqp-{name}", lambda out: build(
+            nlp_for(name), out, f"{problem}.yaml"))
+        self[name] = folder
+        return folder
+
+
+@pytest.fixture(scope="session")
+def folders(builds) -> Folders:
+    return Folders(builds)
 
 
 def test_build_exports_the_problems_qrqp_fails_on(folders: dict[str, Path]) -> None:
@@ -102,23 +115,21 @@ def test_rti_on_a_linear_quadratic_problem_is_the_exact_solve(folders: dict[str,
 
 def test_no_heap_use_while_solving(folders: dict[str, Path]) -> None:
     folder = folders["motor"]
-    exe = folder / "malloc_count"
     wrap = [f"-Wl,--wrap={f}" for f in ("malloc", "calloc", "realloc", "free")]
-    sh(["cc", *STRICT, "-O2", f"-I{folder}", "-o", str(exe), str(C_TESTS / "malloc_count.c"),
-        str(folder / "libmotor.a"), "-lm", *wrap], folder)
-    out = sh([str(exe)], folder)
+    out = sh([str(program_for(folder, "motor", "malloc_count.c", *wrap))], folder)
     assert "allocations in initialize: 1" in out
     assert "allocations during 100 closed-loop steps: 0" in out
     assert "failed solves: 0" in out
 
 
+@pytest.mark.sanitize
 @pytest.mark.parametrize("name", ["motor", "cart_pendulum_mpc", "obstacle"])
 def test_clean_under_address_and_undefined_behaviour_sanitizers(name: str,
                                                                 folders: dict[str, Path],
                                                                 tmp_path: Path) -> None:
     folder = folders[name]
     exe = tmp_path / "loop_sanitized"
-    flags = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
+    flags = SANITIZE
     # CasADi's functions get the standard only (their unused arguments are not ours to fix)
     sh(["cc", "-std=c99", *flags, "-c", "-o", str(tmp_path / "generated.o"),
         str(folder / f"{name}_casadi.c")], folder)
@@ -134,9 +145,7 @@ def test_clean_under_address_and_undefined_behaviour_sanitizers(name: str,
 
 def test_c_api_contract(folders: dict[str, Path]) -> None:
     folder = folders["motor"]
-    exe = folder / "api_checks"
-    sh(["cc", *STRICT, "-O2", f"-I{folder}", "-o", str(exe), str(C_TESTS / "api_checks.c"),
-        str(folder / "libmotor.a"), "-lm"], folder)
+    exe = program_for(folder, "motor", "api_checks.c")
     result = subprocess.run([str(exe)], cwd=folder, capture_output=True, text=True, timeout=60)
     assert "FAIL" not in result.stdout, result.stdout
     assert result.returncode == 0 and "0 failures" in result.stdout

@@ -21,7 +21,7 @@ from impactc.simulate.closed_loop import PLANT_SUBSTEPS, CompiledController, mod
 from conftest import ROOT, run_cli
 
 fmpy = pytest.importorskip("fmpy", reason="fmpy is the FMI client of these tests")
-pytestmark = [pytest.mark.slow,
+pytestmark = [pytest.mark.c,
               pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
 
 from fmpy import extract, read_model_description  # noqa: E402
@@ -31,8 +31,8 @@ from fmpy.fmi3 import FMU3Model, FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
+@pytest.fixture(scope="session")
+def fmu_folder(builds, tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
     """The motor's controller with both FMUs, built once."""
     directory = tmp_path_factory.mktemp("fmu")
     text = (ROOT / "problems" / "motor.yaml").read_text()
@@ -40,8 +40,7 @@ def exported(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
     problem.write_text(text.replace("export: [c, python, simulink, matlab]",
                                     "export: [c, python, fmu, fmu2]"))
     nlp = compile_nlp(problem, Overrides(solver="impactc_sqp"))
-    folder = build(nlp, directory / "motor", "motor.yaml").directory
-    return nlp, folder
+    return nlp, builds.folder("fmu-motor", lambda out: build(nlp, out, "motor.yaml"))
 
 
 class Controller:
@@ -108,8 +107,8 @@ FMUS = ["motor.fmu", "motor_fmi2.fmu"]
 
 
 @pytest.mark.parametrize("name", FMUS)
-def test_the_fmus_pass_fmpys_validation(exported, name: str) -> None:
-    _, folder = exported
+def test_the_fmus_pass_fmpys_validation(fmu_folder, name: str) -> None:
+    _, folder = fmu_folder
     assert validate_fmu(str(folder / name)) == []
     md = read_model_description(str(folder / name))
     names = [v.name for v in md.modelVariables]
@@ -123,9 +122,9 @@ def test_the_fmus_pass_fmpys_validation(exported, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", FMUS)
-def test_every_fmi_function_is_exported(exported, name: str) -> None:
+def test_every_fmi_function_is_exported(fmu_folder, name: str) -> None:
     import inspect
-    _, folder = exported
+    _, folder = fmu_folder
     cls, prefix = (FMU3Slave, "fmi3") if name == "motor.fmu" else (FMU2Slave, "fmi2")
     with zipfile.ZipFile(folder / name) as zf:
         binaries = [n for n in zf.namelist() if n.startswith("binaries/") and n.endswith(".so")]
@@ -142,8 +141,8 @@ def test_every_fmi_function_is_exported(exported, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", FMUS)
-def test_the_first_control_is_the_c_apis(exported, name: str) -> None:
-    nlp, folder = exported
+def test_the_first_control_is_the_c_apis(fmu_folder, name: str) -> None:
+    nlp, folder = fmu_folder
     controller = Controller(folder / name)
     c_api = CompiledController(folder, nlp, nlp.p_default.copy())
     for state, target in (([0.0, 0.0], [-3.0, 0.0]), ([0.4, -7.0], [-1.0, 0.0]),
@@ -194,9 +193,9 @@ def plant_fmu(directory: Path) -> Any:
 
 
 @pytest.mark.parametrize("name", FMUS)
-def test_a_closed_loop_of_fmus_is_impactc_simulates(exported, tmp_path: Path,
+def test_a_closed_loop_of_fmus_is_impactc_simulates(fmu_folder, tmp_path: Path,
                                                     name: str) -> None:
-    nlp, folder = exported
+    nlp, folder = fmu_folder
     steps, dt = 40, nlp.problem.sample_time
     expected = simulate(nlp, steps, CompiledController(folder, nlp, nlp.p_default.copy()),
                         model_plant(nlp, dt), nlp.p_default.copy())
@@ -214,8 +213,8 @@ def test_a_closed_loop_of_fmus_is_impactc_simulates(exported, tmp_path: Path,
 
 
 @pytest.mark.parametrize("name", FMUS)
-def test_bad_use_is_an_fmi_error_and_a_logged_message(exported, name: str) -> None:
-    _, folder = exported
+def test_bad_use_is_an_fmi_error_and_a_logged_message(fmu_folder, name: str) -> None:
+    _, folder = fmu_folder
     c = Controller(folder / name)
     def refused(call: Any) -> None:
         with pytest.raises(FMICallException) as raised:
@@ -244,8 +243,8 @@ def test_bad_use_is_an_fmi_error_and_a_logged_message(exported, name: str) -> No
     c.fmu.freeInstance()
 
 
-def test_the_fmus_hold_no_path_of_the_build(exported, tmp_path: Path) -> None:
-    _, folder = exported
+def test_the_fmus_hold_no_path_of_the_build(fmu_folder, tmp_path: Path) -> None:
+    _, folder = fmu_folder
     for name in FMUS:
         copy = tmp_path / "elsewhere" / name
         copy.parent.mkdir(exist_ok=True)

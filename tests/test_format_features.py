@@ -34,7 +34,7 @@ from impactc.simulate.closed_loop import (
 )
 from impactc.solve.solver import Solver
 
-from conftest import ROOT, run_cli
+from conftest import ROOT, run_cli, solvers
 
 
 def edited(tmp_path: Path, name: str, *replacements: tuple[str, str]) -> Path:
@@ -178,6 +178,7 @@ def test_a_discrete_model_is_a_qp_when_its_map_is_linear() -> None:
     assert_same_objective(result.objective, expected)
 
 
+@pytest.mark.c
 def test_a_discrete_model_is_its_own_plant() -> None:
     nlp = compile_nlp(ROOT / "problems" / "mass_spring.yaml", Overrides())
     p = nlp.p_default.copy()
@@ -235,6 +236,7 @@ def test_an_input_rate_penalty_and_bound_match_the_reference(tmp_path: Path, met
     assert np.max(np.abs(steps)) == pytest.approx(1.5, abs=1e-7)  # the bound is active
 
 
+@pytest.mark.c
 def test_the_exported_solver_takes_previous_as_a_stage_state(tmp_path: Path) -> None:
     nlp, result = solve_file(ROOT / "problems" / "mass_spring.yaml", solver="impactc_sqp")
     expected, _, _ = ref.solve(mass_spring())
@@ -243,6 +245,7 @@ def test_the_exported_solver_takes_previous_as_a_stage_state(tmp_path: Path) -> 
     assert all(stages.stage(k).block("up") is not None for k in range(nlp.N + 1))
 
 
+@pytest.mark.c
 def test_simulate_keeps_u_prev_at_what_was_applied() -> None:
     nlp = compile_nlp(ROOT / "problems" / "mass_spring.yaml", Overrides())
     p = nlp.p_default.copy()
@@ -281,7 +284,7 @@ def test_u_prev_is_a_name_previous_owns(tmp_path: Path) -> None:
     assert result.returncode == 2 and "the problem has no previous()" in result.stderr
 
 
-@pytest.mark.slow
+@pytest.mark.c
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 def test_the_c_api_takes_u_prev_and_simulate_keeps_it(tmp_path: Path) -> None:
     nlp = compile_nlp(ROOT / "problems" / "mass_spring.yaml", Overrides())
@@ -298,7 +301,7 @@ def test_the_c_api_takes_u_prev_and_simulate_keeps_it(tmp_path: Path) -> None:
 SOFT_OMEGA = "  - {expr: omega >= -20, soft: {linear: 0.01, quadratic: 0.05}}"
 
 
-@pytest.mark.parametrize("solver", ["ipopt", "impactc_sqp"])
+@pytest.mark.parametrize("solver", solvers("ipopt", "impactc_sqp"))
 def test_a_soft_state_bound_the_optimum_violates(tmp_path: Path, solver: str) -> None:
     path = edited(tmp_path, "motor", ("constraints:", "constraints:\n" + SOFT_OMEGA))
     nlp, result = solve_file(path, solver=solver, N=20)
@@ -380,7 +383,7 @@ def van_der_pol(inner: bool) -> ref.Ocp:
                    path_inner=[bound] if inner else [])
 
 
-@pytest.mark.parametrize("solver", ["ipopt", "impactc_sqp"])
+@pytest.mark.parametrize("solver", solvers("ipopt", "impactc_sqp"))
 def test_a_bound_at_the_collocation_points_matches_casadis_example(tmp_path: Path,
                                                                    solver: str) -> None:
     path = tmp_path / "van_der_pol.yaml"
@@ -442,7 +445,7 @@ def unscaled(tmp_path: Path) -> Path:
     return path
 
 
-@pytest.mark.parametrize("solver", ["ipopt", "impactc_sqp"])
+@pytest.mark.parametrize("solver", solvers("ipopt", "impactc_sqp"))
 def test_scaling_keeps_the_optimum_in_physical_units(tmp_path: Path, solver: str) -> None:
     expected, X, _ = ref.solve(reactor(), steps=2)
     nlp, scaled = solve_file(REACTOR, solver=solver)
@@ -462,7 +465,7 @@ def test_scaling_saves_ipopt_iterations(tmp_path: Path) -> None:
     assert scaled.iterations < plain.iterations, (scaled.iterations, plain.iterations)
 
 
-@pytest.mark.slow
+@pytest.mark.c
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 @pytest.mark.parametrize("solver", ["impactc_sqp", "sqpmethod"])
 def test_the_exported_pools_stay_physical_with_scaling(tmp_path: Path, solver: str) -> None:
@@ -532,7 +535,7 @@ def test_a_single_control_named_u_is_no_shadowing(tmp_path: Path) -> None:
     assert "warning: the control 'u' hides the built-in 'u'" in result.stderr, result.stderr
 
 
-@pytest.mark.slow
+@pytest.mark.c
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 def test_the_exported_guess_pools_start_from_the_files_guess(tmp_path: Path) -> None:
     # a matrix parameter's entry, a vector's, the time: the pools hold their values

@@ -18,6 +18,8 @@ from impactc.transcription import transcribe
 from conftest import ROOT
 
 COUNT = int(os.environ.get("IMPACTC_FUZZ_COUNT", "300"))
+# in chunks, so that both cores share them; the first chunk is fast enough for test-fast
+CHUNKS = 6
 
 
 @pytest.fixture(scope="module")
@@ -27,9 +29,11 @@ def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return folder
 
 
-def test_every_mutant_is_answered_with_diagnostics(scratch: Path) -> None:
+@pytest.mark.parametrize("chunk", [pytest.param(i, marks=[pytest.mark.slow] if i else [])
+                                   for i in range(CHUNKS)])
+def test_every_mutant_is_answered_with_diagnostics(scratch: Path, chunk: int) -> None:
     failures = []
-    for name, text in mutants(COUNT, seed=20261214):
+    for name, text in mutants(COUNT, seed=20261214)[chunk::CHUNKS]:
         path = scratch / f"{name}.yaml"
         path.write_text(text)
         start = time.monotonic()

@@ -6,13 +6,11 @@ test_validation.py; these need a file system or the command line.)"""
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, run_cli
+from conftest import ROOT, run_cli, run_process
 
 MOTOR = (ROOT / "tests" / "invalid" / "N_float.yaml").read_text().split("\n", 1)[1] \
     .replace("N: 10.5", "N: 10")
@@ -49,7 +47,8 @@ def test_a_fifo_or_a_device_is_refused_without_reading(tmp_path: Path) -> None:
     fifo = tmp_path / "model.yaml"
     os.mkfifo(fifo)
     for target in (str(fifo), "/dev/zero"):
-        result = run_cli("check", str(with_model_file(tmp_path, target)), timeout=60)
+        # a process of its own, with a time limit: a FIFO read would block forever
+        result = run_process("check", str(with_model_file(tmp_path, target)), timeout=60)
         assert result.returncode == 1, result.stderr
         assert "not a regular file" in result.stderr or "is not a .yaml file" in result.stderr
 
@@ -64,7 +63,7 @@ def test_an_alias_bomb_is_refused(tmp_path: Path) -> None:
     bomb = "a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + "".join(
         f"{chr(98 + i)}: &{chr(98 + i)} [{', '.join(['*' + chr(97 + i)] * 9)}]\n"
         for i in range(8))
-    result = run_cli("check", str(write(tmp_path, MOTOR + bomb)), timeout=60)
+    result = run_cli("check", str(write(tmp_path, MOTOR + bomb)))
     assert result.returncode == 1 and "anchors and aliases" in result.stderr
 
 
@@ -72,16 +71,14 @@ def test_an_objective_of_ten_thousand_terms_is_read(tmp_path: Path) -> None:
     terms = " + ".join(f"{i % 7 + 1}*v**2" for i in range(10_000))
     path = write(tmp_path, MOTOR.replace("integral: x.T @ Q @ x + v**2",
                                          f"integral: x.T @ Q @ x + {terms}"))
-    result = run_cli("check", str(path), timeout=120)
+    result = run_cli("check", str(path))
     assert result.returncode == 0, result.stderr
 
 
 def test_the_limits_can_be_lifted(tmp_path: Path) -> None:
     path = write(tmp_path, MOTOR.replace("N: 10", "N: 20000"))
     assert run_cli("check", str(path)).returncode == 1
-    lifted = subprocess.run([sys.executable, "-m", "impactc", "check", str(path)], cwd=ROOT,
-                            capture_output=True, text=True,
-                            env={**os.environ, "IMPACTC_NO_LIMITS": "1"})
+    lifted = run_process("check", str(path), env={"IMPACTC_NO_LIMITS": "1"})
     assert lifted.returncode == 0, lifted.stderr
 
 

@@ -86,6 +86,7 @@ def test_depfiles_list_every_input_as_given(tmp_path: Path) -> None:
     assert "\nproblems/models/cart_pendulum_model.yaml:\n" in text  # as gcc -MP does
 
 
+@pytest.mark.c
 def test_an_unchanged_build_is_up_to_date(tmp_path: Path) -> None:
     root = project(tmp_path)
     first = run_cli("build", "problems/motor.yaml", "-o", "out/motor", cwd=root)
@@ -142,7 +143,7 @@ def test_two_problems_of_one_name_are_refused(tmp_path: Path) -> None:
 
 # -- the Makefile of examples/ci --
 
-@pytest.mark.slow
+@pytest.mark.c
 @pytest.mark.skipif(shutil.which("make") is None or shutil.which("cc") is None,
                     reason="no make or C compiler")
 def test_the_ci_makefile_rebuilds_exactly_what_changed(tmp_path: Path) -> None:

@@ -3,6 +3,7 @@ with the Python bindings, two problems in one Octave session."""
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,20 +15,25 @@ from conftest import require_tool
 
 STEPS = 100
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.c, pytest.mark.octave]
 
 
 @pytest.fixture(scope="module")
-def mex_folders(exported: dict[str, Path]) -> dict[str, Path]:
+def mex_folders(exported: dict[str, Path],
+                tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The motor's and the pendulum's folders with their MEX files (in copies of their own:
+    the exported folders are shared)."""
     mkoctfile = require_tool("mkoctfile")
     require_tool("octave-cli")
+    copies = {}
     for name in ("motor", "pendulum"):
-        folder = exported[name]
+        folder = copies[name] = tmp_path_factory.mktemp("mex") / name
+        shutil.copytree(exported[name], folder)
         result = subprocess.run([mkoctfile, "--mex", "-DMATLAB_MEX_FILE", f"{name}_mex.c",
                                  f"{name}.c", f"{name}_casadi.c", "-o", f"{name}_mex"],
                                 cwd=folder, capture_output=True, text=True, timeout=900)
         assert result.returncode == 0, result.stdout + result.stderr
-    return {name: exported[name] for name in ("motor", "pendulum")}
+    return copies
 
 
 def octave(script: str, cwd: Path) -> str:

@@ -20,11 +20,9 @@ from pathlib import Path
 
 import pytest
 
-from impactc.export.build import build
+from conftest import ROOT
 
-from conftest import ROOT, nlp_of
-
-pytestmark = [pytest.mark.slow,
+pytestmark = [pytest.mark.c, pytest.mark.slow,
               pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
 
 FENCE = re.compile(r"(<!-- not run: [^>]*-->\s*)?```(\w*)\n(.*?)```", re.S)
@@ -119,8 +117,9 @@ def test_readme_commands_run_as_shown(clean_copy: Path) -> None:
         run(command, clean_copy)
 
 
-def test_exported_readme_commands_run_as_shown(tmp_path: Path) -> None:
-    folder = build(nlp_of("motor"), tmp_path / "motor", "motor.yaml").directory
+def test_exported_readme_commands_run_as_shown(exported, tmp_path: Path) -> None:
+    folder = tmp_path / "motor"
+    shutil.copytree(exported["motor"], folder)
     found, _ = commands((folder / "README.md").read_text())
     assert found
     for command in found:

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c_programs import compile_runtime_program
 from runtime_problems import (
-    compile_program,
     dense_lq,
     dense_qp,
     lq_input,
@@ -27,13 +27,14 @@ from runtime_problems import (
 
 from conftest import ROOT
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = [pytest.mark.c, pytest.mark.sanitize,
+              pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
 C_RUNTIME_TESTS = ROOT / "tests" / "c" / "runtime"
 
 
 @pytest.fixture(scope="module")
 def lq_program(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return compile_program(C_RUNTIME_TESTS / "lq_check.c",
+    return compile_runtime_program(C_RUNTIME_TESTS / "lq_check.c",
                            tmp_path_factory.mktemp("runtime") / "lq_check")
 
 
@@ -130,7 +131,7 @@ def test_the_runtime_compiles_strictly_as_c_and_as_cpp(tmp_path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def qp_program(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return compile_program(C_RUNTIME_TESTS / "qp_check.c",
+    return compile_runtime_program(C_RUNTIME_TESTS / "qp_check.c",
                            tmp_path_factory.mktemp("runtime") / "qp_check")
 
 
@@ -212,15 +213,20 @@ def test_qp_with_an_unreachable_target_is_infeasible(qp_program: Path) -> None:
     assert run_qp(qp_program, stages)["cold"]["status"] == 2
 
 
+@pytest.fixture(scope="module")
+def memory_program(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return compile_runtime_program(C_RUNTIME_TESTS / "memory_check.c",
+                                   tmp_path_factory.mktemp("runtime") / "memory_check")
+
+
 @pytest.mark.parametrize("sizes", [
     "3 2 1 0 2 1 0 2 1 1 2 0 0 5",            # N, then nx nu ng per stage, then nps
     "5 4 2 1 4 2 1 4 2 0 4 2 3 4 3 0 3 0 2 17",
     "1 6 2 1 6 0 0 9",
     "2 15 3 0 15 3 1 15 0 4 40",
 ])
-def test_memory_macros_are_what_the_setup_takes(tmp_path: Path, sizes: str) -> None:
-    program = compile_program(C_RUNTIME_TESTS / "memory_check.c", tmp_path / "memory_check")
-    out = subprocess.run([str(program), *sizes.split()], capture_output=True, text=True,
+def test_memory_macros_are_what_the_setup_takes(memory_program: Path, sizes: str) -> None:
+    out = subprocess.run([str(memory_program), *sizes.split()], capture_output=True, text=True,
                          timeout=60)
     assert out.returncode == 0, out.stdout + out.stderr
     words = out.stdout.split()

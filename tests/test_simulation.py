@@ -103,7 +103,7 @@ def test_schedule_and_disturbance() -> None:
     np.testing.assert_allclose(result.X[:, -1], x, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.slow
+@pytest.mark.c
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 def test_compiled_controller_gives_the_casadi_trajectory(tmp_path: Path) -> None:
     nlp = compile_nlp(MOTOR)
@@ -173,12 +173,14 @@ def motor_feedback_gain() -> float:
     return -solver.solve(p).U[0, 0] / delta
 
 
+@pytest.mark.slow
 def test_offset_free_mpc_removes_the_offset(offset_free_runs) -> None:
     run = offset_free_runs["offset-free"]
     assert run.failed_steps == 0
     assert run.steady_state_error < 1e-3
 
 
+@pytest.mark.slow
 def test_plain_mpc_has_the_offset_the_physics_gives(offset_free_runs) -> None:
     # at rest the plant needs u = -d to hold still (its friction vanishes at rest), and the
     # plain MPC gives u = -K theta near its target: theta settles at d / K
@@ -189,6 +191,7 @@ def test_plain_mpc_has_the_offset_the_physics_gives(offset_free_runs) -> None:
     assert plain.steady_state_error > 100 * offset_free_runs["offset-free"].steady_state_error
 
 
+@pytest.mark.slow
 def test_offset_free_figure(tmp_path: Path, offset_free_runs) -> None:
     path = tmp_path / "figure.png"
     offset_free.plot(offset_free_runs, str(path))

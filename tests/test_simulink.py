@@ -8,18 +8,17 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from c_programs import SANITIZE, STRICT
 from lxml import etree
 
 from conftest import ROOT, require_tool
 
 HARNESS = ROOT / "tests" / "c" / "simulink"
-STRICT = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror"]
-SANITIZE = ["-g", "-O1", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
-            "-fno-sanitize-recover=undefined"]
 
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.c
 
 
+@pytest.mark.sanitize
 def test_sfunctions_in_a_closed_loop_under_sanitizers(exported: dict[str, Path],
                                                       tmp_path: Path) -> None:
     cc = require_tool("cc")

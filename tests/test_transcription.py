@@ -16,7 +16,7 @@ from impactc.frontend.problem import SolverConfig
 from impactc.pipeline import compile_nlp
 from impactc.solve.solver import Solver
 
-from conftest import ROOT
+from conftest import ROOT, examples
 
 REL = 1e-6
 
@@ -220,7 +220,7 @@ def assert_same_objective(got: float, expected: float, rel: float = REL) -> None
     assert got == pytest.approx(expected, rel=rel, abs=rel), (got, expected)
 
 
-@pytest.mark.parametrize("name", sorted(REFERENCES))
+@pytest.mark.parametrize("name", examples(sorted(REFERENCES)))
 def test_file_as_written_matches_reference(name: str) -> None:
     nlp, result = solve_impactc(name)
     method = "collocation" if nlp.method.integrator == "collocation" else nlp.method.integrator
@@ -233,9 +233,13 @@ SHOOTING = ["multiple_shooting", "single_shooting"]
 ODE_PROBLEMS = ["motor", "pendulum", "cart_pendulum", "min_time", "tracking"]
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "euler"])
-@pytest.mark.parametrize("method", SHOOTING)
-@pytest.mark.parametrize("name", ODE_PROBLEMS)
+# single shooting of the unstable cart pendulum is a long solve
+LONG = {("cart_pendulum", "single_shooting")}
+
+
+@pytest.mark.parametrize("name, method, integrator", [
+    pytest.param(n, m, i, marks=[pytest.mark.slow] if (n, m) in LONG else [])
+    for n in ODE_PROBLEMS for m in SHOOTING for i in ("rk4", "euler")])
 def test_shooting_matches_reference(name: str, method: str, integrator: str) -> None:
     if name == "cart_pendulum" and method == "single_shooting":
         # from the default start, single shooting of this unstable system finds another
@@ -273,7 +277,8 @@ def _with_collocation(nlp, scheme: str, degree: int):
     return transcribe(nlp.problem, replace(nlp.method, scheme=scheme, degree=degree))
 
 
-@pytest.mark.parametrize("name", ODE_PROBLEMS)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=[pytest.mark.slow] if (
+    n, "single_shooting") in LONG else []) for n in ODE_PROBLEMS])
 def test_multiple_and_single_shooting_have_the_same_optimum(name: str) -> None:
     _, ms = solve_impactc(name, method="multiple_shooting", solver=("ipopt",))
     ss_nlp = compile_nlp(ROOT / "problems" / f"{name}.yaml",
@@ -341,7 +346,7 @@ def test_stage_form_of_a_free_end_time_is_a_state() -> None:
 
 # ---- impactc_sqp: impactc's own SQP, compiled once per problem, called through its bindings ----
 
-@pytest.mark.slow
+@pytest.mark.c
 @pytest.mark.parametrize("name", sorted(REFERENCES))
 def test_impactc_sqp_reaches_the_reference_optimum(name: str) -> None:
     nlp = compile_nlp(ROOT / "problems" / f"{name}.yaml", Overrides(solver="impactc_sqp"))
@@ -353,7 +358,7 @@ def test_impactc_sqp_reaches_the_reference_optimum(name: str) -> None:
     assert_same_objective(result.objective, expected)
 
 
-@pytest.mark.slow
+@pytest.mark.c
 @pytest.mark.parametrize("name", ["motor", "pendulum", "min_time", "cart_pendulum_dae"])
 def test_impactc_sqp_on_direct_collocation_reaches_the_reference(name: str) -> None:
     N = 12
