@@ -280,10 +280,11 @@ class ClassBuilder:
                 self._add_alg(rows, x_end, uk, z_N, params_N, T, T)
             # at grid point N the control keeps the last interval's value, and so does
             # previous(u): the rate there is zero
-            cost = cost + self._terms(place, x_end, uk, z_N, params_N, T, T, uk, nxt=True)
+            up_N = uk if carries_u else None
+            cost = cost + self._terms(place, x_end, uk, z_N, params_N, T, T, up_N, nxt=True)
             for i in place.next:
                 cost = cost + self._constraint(i, rows, bounds, get, {"u": "u", "z": "z_next"},
-                                               x_end, uk, z_N, params_N, T, T, uk, cursor)
+                                               x_end, uk, z_N, params_N, T, T, up_N, cursor)
         if free and place.first:
             bounds.set("T", 0, p.horizon.min, p.horizon.max, x_blocks, u_blocks)
         if carries_u and place.first:
