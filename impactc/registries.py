@@ -20,6 +20,8 @@ class SolverInfo:
     backend: str  # "nlpsol" | "conic" | "clarabel" | "piqp" | "compiled" (the exported C)
     options: dict[str, Any] = field(default_factory=dict)
     note: str = ""
+    # the solver's own statuses of success; any other is a failure, whatever the residuals
+    success: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -37,25 +39,32 @@ _QUIET_SQP = {"print_header": False, "print_iteration": False, "print_time": Fal
 SOLVERS: dict[str, SolverInfo] = {
     # impactc's own SQP: exported as C; in Python it runs that C (compiled once per problem)
     "impactc_sqp": SolverInfo("impactc_sqp", "nlp", True, "compiled",
-                              note="impactc's structure-exploiting SQP, a Riccati-based QP"),
-    "sqpmethod": SolverInfo("sqpmethod", "nlp", True, "nlpsol", _QUIET_SQP),
+                              note="impactc's structure-exploiting SQP, a Riccati-based QP",
+                              success=("solved",)),
+    # impactc's loop of single sqpmethod steps ends when a step changes nothing
+    "sqpmethod": SolverInfo("sqpmethod", "nlp", True, "nlpsol", _QUIET_SQP,
+                            success=("no_step_taken",)),
     "ipopt": SolverInfo("ipopt", "nlp", False, "nlpsol",
                         {"print_time": False, "error_on_fail": False,
                          # bounds held exactly (ipopt relaxes them by 1e-8 relative else,
                          # and a control at 10 would come back as 10.0000001)
                          "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-10,
-                                   "bound_relax_factor": 0}}),
+                                   "bound_relax_factor": 0}},
+                        success=("Solve_Succeeded", "Solved_To_Acceptable_Level")),
     "fatrop": SolverInfo("fatrop", "nlp", False, "nlpsol",
                          {"print_time": False, "error_on_fail": False,
-                          "structure_detection": "auto", "fatrop": {"print_level": 0}}),
+                          "structure_detection": "auto", "fatrop": {"print_level": 0}},
+                         success=("0",)),
     "qrqp": SolverInfo("qrqp", "qp", True, "conic",
-                       {"print_iter": False, "print_header": False, "error_on_fail": False}),
+                       {"print_iter": False, "print_header": False, "error_on_fail": False},
+                       success=("success",)),
     "osqp": SolverInfo("osqp", "qp", True, "conic",
                        {"error_on_fail": False,
                         "osqp": {"verbose": False, "eps_abs": 1e-10, "eps_rel": 1e-10,
-                                 "polish": True, "max_iter": 100000}}),
-    "clarabel": SolverInfo("clarabel", "qp", False, "clarabel"),
-    "piqp": SolverInfo("piqp", "qp", False, "piqp"),
+                                 "polish": True, "max_iter": 100000}},
+                       success=("solved",)),
+    "clarabel": SolverInfo("clarabel", "qp", False, "clarabel", success=("Solved",)),
+    "piqp": SolverInfo("piqp", "qp", False, "piqp", success=("PIQP_SOLVED",)),
 }
 
 _QUIET_QP = {"error_on_fail": False}

@@ -27,7 +27,7 @@ SOLVED, INFEASIBLE, UNBOUNDED, MAX_ITER, NOT_FINITE, NOT_SOLVED = (
 SOLVER_VERDICTS = {
     INFEASIBLE: {"Infeasible_Problem_Detected", "PrimalInfeasible", "AlmostPrimalInfeasible",
                  "PIQP_PRIMAL_INFEASIBLE", "primal infeasible", "crossed bounds",
-                 "qp_infeasible"},
+                 "infeasible"},
     NOT_FINITE: {NOT_FINITE, "parameters or start not finite"},
     UNBOUNDED: {"Diverging_Iterates", "DualInfeasible", "AlmostDualInfeasible",
                 "PIQP_DUAL_INFEASIBLE", "dual infeasible"},
@@ -36,9 +36,11 @@ SOLVER_VERDICTS = {
 }
 
 
-def verdict(solver_status: str, residuals: Residuals, finite: bool) -> str:
-    """impactc's status of a point: solved only when the residuals are within tolerance."""
-    if finite and residuals.within():
+def verdict(solver_status: str, succeeded: bool, residuals: Residuals, finite: bool) -> str:
+    """impactc's status of a point: solved only when the solver says it succeeded *and* the
+    residuals are within tolerance. A solver that stopped early (an iteration or time limit, a
+    failed line search) has not solved the problem, whatever the residuals say there."""
+    if finite and succeeded and residuals.within():
         return SOLVED
     for status, names in SOLVER_VERDICTS.items():
         if solver_status in names:
@@ -177,7 +179,8 @@ class Solver:
         finite = bool(np.all(np.isfinite(w)) and np.isfinite(f))
         residuals = self.check.measure(w, p, lam_w, lam_g) if finite else \
             Residuals(np.inf, np.inf, np.inf)
-        status = verdict(solver_status, residuals, finite)
+        succeeded = str(solver_status) in SOLVERS[self.config.name].success
+        status = verdict(solver_status, succeeded, residuals, finite)
         X, U, Z, T = (np.array(v) for v in self._trajectories(w, p))
         m, N = self.nlp.problem.model, self.nlp.N
         return SolveResult(status == SOLVED, status, solver_status, residuals, f, iterations,

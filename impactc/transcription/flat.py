@@ -90,6 +90,7 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
     cons = _evaluate(ocp, lambda c: c.constraints, X, U, PS)
     bounds = {k: ocp.stage(k).bounds.call([PS[k]]) for k in range(N + 1)}
     g, lbg, ubg, equality, lbw, ubw = [], [], [], [], [], []
+    g_scale: list[float] = []  # each row's physical unit: a gap's is its state's
     for k in range(N + 1):
         c = ocp.stage(k)
         lbx, ubx, lbu, ubu, lg, ug = bounds[k]
@@ -99,6 +100,7 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
             lbg.append(ca.DM.zeros(rows))
             ubg.append(ca.DM.zeros(rows))
             equality += [True] * rows
+            g_scale += list(ocp.stage(k + 1).x_scale[:rows])
         if single and k > 0:
             rows = np.flatnonzero(~_infinite_bounds(c)).tolist()
             if rows:
@@ -106,11 +108,13 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
                 lbg.append(lbx[rows])
                 ubg.append(ubx[rows])
                 equality += [False] * len(rows)
+                g_scale += [c.x_scale[i] for i in rows]
         if c.ng:
             g.append(cons[k])
             lbg.append(lg)
             ubg.append(ug)
             equality += list(c.equality)
+            g_scale += [1.0] * c.ng
         if x_offset[k] >= 0:
             lbw.append(lbx[:own_x[k]])
             ubw.append(ubx[:own_x[k]])
@@ -124,6 +128,10 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
     trajectories["slacks"] = _slack_index(ocp, u_offset)
     trajectories["w_from_stages"] = _w_from_stages(ocp, x_offset, u_offset, own_x, T_index,
                                                    int(w.shape[0]))
+    stage_scales = np.concatenate([np.concatenate([ocp.stage(k).x_scale, ocp.stage(k).u_scale])
+                                   for k in range(N + 1)])
+    trajectories["w_scale"] = stage_scales[trajectories["w_from_stages"]]
+    trajectories["g_scale"] = np.array(g_scale, dtype=float)
     return Nlp(problem=problem, method=ocp.method, w=w, p=p,
                f=sum((cost[k] for k in sorted(cost)), ca.MX(0)),
                g=ca.vertcat(empty, *g), lbg=ca.vertcat(empty, *lbg),

@@ -58,6 +58,10 @@ class Nlp:
     w_from_stages: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     # soft constraints' slacks: (constraint, grid point, entry, side, index in w) each
     slacks: tuple[tuple[int, int, int, str, int], ...] = ()
+    # the physical unit of each entry of w and row of g: w is the physical value divided by
+    # it (a variable's `scale`), and so is a gap's row; 1 where there is none
+    w_scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    g_scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def N(self) -> int:

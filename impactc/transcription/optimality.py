@@ -3,17 +3,19 @@
     minimize f(w, p)  s.t.  lbg(p) <= g(w, p) <= ubg(p),  lbw(p) <= w <= ubw(p)
 
 with multipliers in CasADi's convention (positive at an upper bound, negative at a lower one):
-stationarity  grad f + J' lam_g + lam_w = 0. Three scaled residuals, each compared with its
-tolerance:
+stationarity  grad f + J' lam_g + lam_w = 0. Three residuals, each compared with its tolerance:
 
 - primal: the largest bound violation, each divided by max(1, |bound|);
-- dual: |grad f + J' lam_g + lam_w|_inf divided by max(1, the largest term it sums);
-- complementarity: for every multiplier, its size (divided by the dual scale) times the
-  distance to the bound it pushes against (divided by max(1, |bound|)); a multiplier that
-  pushes against an infinite bound has the wrong sign and counts with its full size.
+- dual: |grad f + J' lam_g + lam_w|_inf divided by Ipopt's s_d = max(100, the mean |multiplier|)
+  / 100: the mean, not the largest, so that one huge multiplier (a soft constraint's weight of
+  1e9) cannot make the residual look small;
+- complementarity: for every multiplier, its size (over s_d) times the distance to the bound it
+  pushes against (over max(1, |bound|)); a multiplier that pushes against an infinite bound has
+  the wrong sign and counts with its full size.
 
-The same Function is evaluated by the Python solve for every solver and generated into the
-exported C of the qrqp backend, so that both judge a point alike.
+Each is measured twice, for the variables as the solver has them and in physical units (w
+times its `scale`, a gap's row times its state's: the problem as the user wrote it), and the
+worse one counts: a badly chosen scale cannot hide a step from the optimum.
 """
 
 from __future__ import annotations
@@ -58,36 +60,57 @@ class Residuals:
                 f"complementarity {self.complementarity:.1e}")
 
 
-def _violation(value: Any, lower: Any, upper: Any) -> Any:
-    below = ca.fmax(lower - value, 0) / ca.fmax(1, ca.fabs(lower))
-    above = ca.fmax(value - upper, 0) / ca.fmax(1, ca.fabs(upper))
+S_MAX = 100.0  # Ipopt's s_max: multipliers below it on average do not scale the test
+
+
+def _violation(value: Any, lower: Any, upper: Any, unit: Any) -> Any:
+    below = ca.fmax(lower - value, 0) * unit / ca.fmax(1, ca.fabs(lower) * unit)
+    above = ca.fmax(value - upper, 0) * unit / ca.fmax(1, ca.fabs(upper) * unit)
     return ca.mmax(ca.vertcat(0, below, above))
 
 
-def _distance(bound: Any, gap: Any) -> Any:
+def _distance(bound: Any, gap: Any, unit: Any) -> Any:
     """The scaled distance to a bound; 1 (no bound to be near) where the bound is infinite."""
-    return ca.if_else(ca.fabs(bound) < np.inf, ca.fmax(gap, 0) / ca.fmax(1, ca.fabs(bound)), 1)
+    return ca.if_else(ca.fabs(bound) < np.inf,
+                      ca.fmax(gap, 0) * unit / ca.fmax(1, ca.fabs(bound) * unit), 1)
 
 
-def _complementarity(value: Any, lower: Any, upper: Any, lam: Any, scale: Any) -> Any:
-    up = ca.fmax(lam, 0) / scale * _distance(upper, upper - value)
-    lo = ca.fmax(-lam, 0) / scale * _distance(lower, value - lower)
+def _complementarity(value: Any, lower: Any, upper: Any, lam: Any, unit: Any,
+                     s_d: Any) -> Any:
+    up = ca.fmax(lam, 0) / unit / s_d * _distance(upper, upper - value, unit)
+    lo = ca.fmax(-lam, 0) / unit / s_d * _distance(lower, value - lower, unit)
     return ca.mmax(ca.vertcat(0, up, lo))
 
 
+def _residuals(nlp: Nlp, grad_L: Any, lam_w: Any, lam_g: Any, w_unit: Any,
+               g_unit: Any) -> tuple[Any, Any, Any]:
+    """(primal, dual, complementarity) with w's entries w_unit and g's rows g_unit in size."""
+    count = max(1, nlp.nw + nlp.ng)
+    mean = (ca.sum1(ca.fabs(lam_w / w_unit)) + ca.sum1(ca.fabs(lam_g / g_unit))) / count
+    s_d = ca.fmax(S_MAX, mean) / S_MAX
+    dual = ca.norm_inf(grad_L / w_unit) / s_d
+    primal = ca.fmax(_violation(nlp.w, nlp.lbw, nlp.ubw, w_unit),
+                     _violation(nlp.g, nlp.lbg, nlp.ubg, g_unit))
+    complementarity = ca.fmax(_complementarity(nlp.w, nlp.lbw, nlp.ubw, lam_w, w_unit, s_d),
+                              _complementarity(nlp.g, nlp.lbg, nlp.ubg, lam_g, g_unit, s_d))
+    return primal, dual, complementarity
+
+
 def residual_function(nlp: Nlp, name: str = "residuals") -> ca.Function:
-    """(w, p, lam_w, lam_g) -> (primal, dual, complementarity), each a scalar."""
+    """(w, p, lam_w, lam_g) -> (primal, dual, complementarity), each a scalar: the worse of
+    the solver's variables and the physical units."""
     w, p = nlp.w, nlp.p
     lam_w, lam_g = ca.MX.sym("lam_w", nlp.nw), ca.MX.sym("lam_g", nlp.ng)
     grad_f = ca.gradient(nlp.f, w)
     jt_lam = ca.jtimes(nlp.g, w, lam_g, True) if nlp.ng else ca.MX.zeros(nlp.nw)
-    terms = ca.vertcat(ca.fabs(grad_f), ca.fabs(jt_lam), ca.fabs(lam_w))
-    scale = ca.fmax(1, ca.mmax(terms))
-    dual = ca.norm_inf(grad_f + jt_lam + lam_w) / scale
-    primal = ca.fmax(_violation(w, nlp.lbw, nlp.ubw), _violation(nlp.g, nlp.lbg, nlp.ubg))
-    complementarity = ca.fmax(_complementarity(w, nlp.lbw, nlp.ubw, lam_w, scale),
-                              _complementarity(nlp.g, nlp.lbg, nlp.ubg, lam_g, scale))
-    return ca.Function(name, [w, p, lam_w, lam_g], [primal, dual, complementarity],
+    grad_L = grad_f + jt_lam + lam_w
+    ones_w, ones_g = ca.DM.ones(nlp.nw), ca.DM.ones(nlp.ng)
+    w_unit = ca.DM(nlp.w_scale) if nlp.w_scale.size == nlp.nw else ones_w
+    g_unit = ca.DM(nlp.g_scale) if nlp.g_scale.size == nlp.ng else ones_g
+    solver = _residuals(nlp, grad_L, lam_w, lam_g, ones_w, ones_g)
+    physical = _residuals(nlp, grad_L, lam_w, lam_g, w_unit, g_unit)
+    worst = [ca.fmax(a, b) for a, b in zip(solver, physical, strict=True)]
+    return ca.Function(name, [w, p, lam_w, lam_g], worst,
                        ["w", "p", "lam_w", "lam_g"], ["primal", "dual", "complementarity"])
 
 
