@@ -31,11 +31,13 @@ def expanded(function: ca.Function) -> ca.Function:
         return function
 
 
-def renamed(function: ca.Function, name: str) -> ca.Function:
+def renamed(function: ca.Function, name: str, dense: bool = True) -> ca.Function:
     """The same function under the exported name, with dense outputs (the C side copies
-    whole arrays)."""
+    whole arrays), or with its outputs' own sparsity (the C side scatters the nonzeros)."""
     inputs = function.sx_in() if function.is_a("SXFunction") else function.mx_in()
-    outputs = [ca.densify(o) for o in function.call(inputs)]
+    outputs = function.call(inputs)
+    if dense:
+        outputs = [ca.densify(o) for o in outputs]
     return ca.Function(name, inputs, outputs, function.name_in(), function.name_out())
 
 

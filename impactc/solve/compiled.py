@@ -80,9 +80,10 @@ def cache_key(nlp: Nlp) -> str:
 
 
 def run_time_options(nlp: Nlp) -> dict[str, float]:
-    """The solver options the C API sets at run time (booleans as 0 and 1)."""
-    return {k: float(v) for k, v in nlp.problem.solver.options.items()
-            if k not in STRUCTURAL_OPTIONS}
+    """Every solver option the C API sets at run time (booleans as 0 and 1), defaults
+    included: a cached entry's built-in values are those of whichever solve built it."""
+    from impactc.export.backends.impactc_sqp import options_of
+    return {k: float(v) for k, v in options_of(nlp).items() if k not in STRUCTURAL_OPTIONS}
 
 
 @contextmanager

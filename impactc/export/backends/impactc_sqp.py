@@ -9,7 +9,10 @@ form. CasADi generates, once per stage class, the class's functions and their de
     bounds_<f> (ps) -> (lbx, ubx, lbu, ubu, lg, ug)
 
 so that the generated code does not grow with N. Classes whose functions are the same (the
-first stage often differs from the middle ones by its bounds only) share them.
+first stage often differs from the middle ones by its bounds only) share them. The
+derivatives keep their sparsity: the C writes their nonzeros alone, and the glue scatters
+them into the QP's dense blocks by tables generated here (a collocation stage's blocks are
+mostly zeros: written one by one, they made a C file that took minutes to compile).
 """
 
 from __future__ import annotations
@@ -81,9 +84,9 @@ def class_functions(c: StageClass, exact_hessian: bool = True) -> dict[str, ca.F
     return {
         "eval": ca.Function("eval", [x, u, ps], [F, cost, g], ["x", "u", "ps"],
                             ["F", "l", "g"], CSE),
-        "jac": ca.Function("jacobians", [x, u, ps], [ca.densify(e) for e in jac], ["x", "u", "ps"],
+        "jac": ca.Function("jacobians", [x, u, ps], jac, ["x", "u", "ps"],
                            ["F", "A", "B", "l", "lx", "lu", "g", "Gx", "Gu"], CSE),
-        "hess": ca.Function("hessian", [x, u, ps, lam, mu, sigma], [ca.densify(e) for e in hess],
+        "hess": ca.Function("hessian", [x, u, ps, lam, mu, sigma], hess,
                             ["x", "u", "ps", "lam", "mu", "sigma"], ["Hxx", "Hux", "Huu"], CSE),
         "bounds": c.bounds,
     }
@@ -107,10 +110,14 @@ def _shared(ocp: StageOcp, exact_hessian: bool) -> tuple[list[dict[str, ca.Funct
     return [{kind: [f for _, f in fs] for kind, fs in distinct.items()}], uses
 
 
+# the kinds whose outputs keep their sparsity (the bounds are dense: few, and all there)
+SPARSE_KINDS = ("eval", "jac", "hess")
+
+
 def functions(nlp: Nlp) -> dict[str, ca.Function]:
     prefix, ocp = nlp.problem.name, nlp.stages
     (distinct,), _ = _shared(ocp, exact_hessian(nlp))
-    out = {f"{kind}_{i}": renamed(f, f"{prefix}_cg_{kind}_{i}")
+    out = {f"{kind}_{i}": renamed(f, f"{prefix}_cg_{kind}_{i}", dense=kind not in SPARSE_KINDS)
            for kind, fs in distinct.items() for i, f in enumerate(fs)}
     out["simulate"] = renamed(nlp.simulator, f"{prefix}_cg_simulate")
     return out
@@ -139,12 +146,40 @@ def _c_ints(values: Any) -> str:
     return ", ".join(str(int(v)) for v in flat) if flat.size else "0"
 
 
+def _patterns(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
+    """For every sparse kind, function and output: (offset, nonzeros, dense size), the offset
+    into one table of each nonzero's place in the output's dense column-major array; and the
+    room the nonzeros of one call need."""
+    index: list[int] = []
+    tables, room = {}, 1
+    for kind in SPARSE_KINDS:
+        rows = []
+        for f in distinct[kind]:
+            entries, needed = [], 0
+            for o in range(f.n_out()):
+                sp = f.sparsity_out(o)
+                size = sp.size1() * sp.size2()
+                entries.append(f"{{ {len(index)}, {sp.nnz()}, {size} }}")
+                if sp.nnz() != size:
+                    r, c = sp.get_triplet()
+                    index += [int(i + j * sp.size1()) for i, j in zip(r, c, strict=True)]
+                    needed += sp.nnz()
+            rows.append("{ " + ", ".join(entries) + " }")
+            room = max(room, needed)
+        tables[f"{kind}_patterns"] = ",\n  ".join(rows)
+    return {**tables, "scatter_index": _c_ints(index), "scatter_size": max(1, len(index)),
+            "nonzeros": room}
+
+
 def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     ocp, N = nlp.stages, nlp.N
-    _, uses = _shared(ocp, exact_hessian(nlp))
+    (distinct,), uses = _shared(ocp, exact_hessian(nlp))
     options = options_of(nlp)
-    classes = []
+    classes, unit_x, unit_u = [], [], []
     for c, picks in zip(ocp.classes, uses, strict=True):
+        unit_offsets = {"unit_x": len(unit_x), "unit_u": len(unit_u)}
+        unit_x += list(c.x_scale)
+        unit_u += list(c.u_scale)
         classes.append({
             "nx": c.nx, "nu": c.nu, "ng": c.ng, "nxn": c.nx_next,
             "nps": int(c.bounds.size1_in(0)), "eval": picks["eval"], "jac": picks["jac"],
@@ -152,7 +187,8 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
             "u": _offset(c, "u"),
             "z": _offset(c, "z"), "z_next": _offset(c, "z_next"), "xc": _offset(c, "xc"),
             "n_xc": _count(c, "xc"), "xe": _offset(c, "xe"), "n_xe": _count(c, "xe"),
-            "zc": _offset(c, "zc"), "n_zc": _count(c, "zc"), "points": len(c.points)})
+            "zc": _offset(c, "zc"), "n_zc": _count(c, "zc"), "points": len(c.points),
+            **unit_offsets})
     stage_dims = [(ocp.stage(k).nx, ocp.stage(k).nu, ocp.stage(k).ng,
                    ocp.stage(k).nx_next, int(ocp.stage(k).bounds.size1_in(0)))
                   for k in range(N + 1)]
@@ -181,6 +217,8 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "solver_doc": "impactc_sqp: impactc's structure-exploiting SQP (a Riccati-based QP "
                       "per iteration), hand-written C99, libm only",
         "classes": classes, "class_of": _c_ints(ocp.class_of), "n_classes": len(classes),
+        "unit_x": _c_numbers(unit_x), "unit_x_size": max(1, len(unit_x)),
+        "unit_u": _c_numbers(unit_u), "unit_u_size": max(1, len(unit_u)),
         "n_jac": jacs, "n_hess": hesses, "n_eval": evals, "n_bounds": bounds,
         "stage_nx": _c_ints([d[0] for d in stage_dims]),
         "stage_nu": _c_ints([d[1] for d in stage_dims]),
@@ -198,6 +236,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
                         (int(v) if isinstance(v, bool) else v)) for k, v in options.items()},
         "hessian_exact": int(options["hessian"] == "exact"),
         "max_iter": int(options["max_iter"]),
+        **_patterns(distinct),
         "c_sources": [code.source], "runtime_files": list(RUNTIME),
         "solver_manifest": {"name": "impactc_sqp", "options": options},
     }

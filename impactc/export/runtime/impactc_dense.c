@@ -71,6 +71,11 @@ IC_STATIC void ic_copy(int n, const double* x, double* y) {
   for (i = 0; i < n; ++i) y[i] = x[i];
 }
 
+IC_STATIC void ic_scale(int n, double factor, double* y) {
+  int i;
+  for (i = 0; i < n; ++i) y[i] *= factor;
+}
+
 IC_STATIC void ic_fill(int n, double value, double* y) {
   int i;
   for (i = 0; i < n; ++i) y[i] = value;
@@ -112,18 +117,17 @@ IC_STATIC void ic_symmetrize(int n, double* A, int lda) {
 }
 
 /* Cholesky A = L L' in place (lower triangle); 0 on success, else the failing column + 1.
- * A pivot below tiny * (1 + the largest diagonal) counts as a failure: not positive definite.
- * (Relative to the largest diagonal alone would refuse an interior point's late matrices,
- * whose barrier terms span many orders of magnitude; a nearly singular active set is caught
- * by the QP's check of its solution instead.) */
+ * A pivot that lost all but tiny of its column's own diagonal counts as a failure: not
+ * positive definite. (Relative to its own column, so that a variable of any scale has its
+ * curvature, and an interior point's late matrices, whose barrier terms span many orders of
+ * magnitude, are not refused for one large entry elsewhere; a nearly singular active set is
+ * caught by the QP's check of its solution instead.) */
 IC_STATIC int ic_potrf(int n, double* A, int lda) {
   int i, j, l;
-  double scale = 0.0;
-  for (j = 0; j < n; ++j) if (fabs(A[j + j * lda]) > scale) scale = fabs(A[j + j * lda]);
   for (j = 0; j < n; ++j) {
-    double d = A[j + j * lda];
+    double d = A[j + j * lda], own = fabs(d);
     for (l = 0; l < j; ++l) d -= A[j + l * lda] * A[j + l * lda];
-    if (!(d > 1e-14 * (1.0 + scale))) return j + 1;
+    if (!(d > 1e-14 * own) || !(d > 0.0)) return j + 1;
     d = sqrt(d);
     A[j + j * lda] = d;
     for (i = j + 1; i < n; ++i) {

@@ -657,11 +657,11 @@ IC_STATIC void ic_qp_from_interior_point(ic_qp* qp) {
  * from the interior point. The point in u, x is where the interior point starts. */
 IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
   int status, k;
-  qp->iterations = qp->active_set_iterations = qp->used_ipm = 0;
+  qp->iterations = qp->active_set_iterations = qp->used_ipm = qp->verified = 0;
   if ((status = ic_qp_classify(qp)) != IC_QP_SOLVED) return status;
   if (warm && !qp->any_soft) {
     status = ic_qp_active_set(qp, qp->max_active_set);
-    if (status == IC_QP_SOLVED) return status;
+    if (status == IC_QP_SOLVED) return qp->verified = 1, status;
   }
   /* the interior point from the given primal point (the caller's: 0 in an SQP's step) */
   for (k = 0; k <= qp->N; ++k) {
@@ -691,7 +691,7 @@ IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
       ic_copy(s->nx, s->lam, s->dlam);
       ic_copy(s->nc, s->mu, s->dnu);
     }
-    if (ic_qp_active_set(qp, 3) == IC_QP_SOLVED) return IC_QP_SOLVED;
+    if (ic_qp_active_set(qp, 3) == IC_QP_SOLVED) return qp->verified = 1, IC_QP_SOLVED;
     for (k = 0; k <= qp->N; ++k) {
       ic_qp_stage* s = &qp->stages[k];
       ic_copy(s->nu, s->du, s->u);

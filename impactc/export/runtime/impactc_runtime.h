@@ -109,8 +109,35 @@ typedef struct {
   double tol;
   /* statistics of the last solve */
   int iterations, active_set_iterations, used_ipm;
+  int verified;            /* the solution is the active set's, its factorization positive
+                            * definite: the reduced Hessian's inertia is right */
   int any_soft;            /* some entry is soft (the elastic mode): no active set then */
 } ic_qp;
+
+/* The problem an SQP solves, stage by stage: the glue of an exported controller (or a test)
+ * fills these. Each returns 0 on success.
+ *   parameters(ctx, k, p, ps)                      stage k's parameters from p
+ *   bounds(ctx, k, ps, lbx, ubx, lbu, ubu, lg, ug)
+ *   eval(ctx, k, x, u, ps, F, &l, g)               dynamics, cost, constraints
+ *   linearize(ctx, k, x, u, ps, qs, F, &l, g)      the same, with their first derivatives in
+ *                                                  the QP stage: A, B, r, q, D, C
+ *   hessian(ctx, k, x, u, ps, lam, mu_g, sigma, qs)  R, S, Q: the Hessian of the Lagrangian
+ *                                                  sigma l + lam'F + mu_g'g (or an
+ *                                                  approximation, as the glue chooses)
+ *   now()                                          seconds of a monotonic clock; NULL: none */
+typedef struct {
+  void* ctx;
+  void (*parameters)(void* ctx, int k, const double* p, double* ps);
+  int (*bounds)(void* ctx, int k, const double* ps, double* lbx, double* ubx, double* lbu,
+                double* ubu, double* lg, double* ug);
+  int (*eval)(void* ctx, int k, const double* x, const double* u, const double* ps, double* F,
+              double* l, double* g);
+  int (*linearize)(void* ctx, int k, const double* x, const double* u, const double* ps,
+                   ic_qp_stage* qs, double* F, double* l, double* g);
+  int (*hessian)(void* ctx, int k, const double* x, const double* u, const double* ps,
+                 const double* lam, const double* mu_g, double sigma, ic_qp_stage* qs);
+  double (*now)(void);
+} ic_ocp;
 
 #define IC_FILTER_SIZE 32
 
@@ -119,18 +146,27 @@ enum {
   IC_SQP_INFEASIBLE = 4, IC_SQP_LINE_SEARCH = 5, IC_SQP_TIME = 6, IC_SQP_RTI = 7
 };
 
+/* The arrays of an SQP stage with nx, nu, ng, the next stage's nx (nn) and nps parameters:
+ * X(name, size) for each, the one list that both the struct's memory (IC_SQP_STAGE_DOUBLES)
+ * and ic_sqp_setup are made from. */
+#define IC_SQP_STAGE_ARRAYS(X, nx, nu, ng, nn, nps) \
+  X(x, nx) X(u, nu) X(ps, nps)           /* the iterate and the stage's parameters */ \
+  X(x_try, nx) X(u_try, nu)              /* a line search's trial point */ \
+  X(F, nn) X(g, ng) X(F_try, nn) X(g_try, ng)  /* dynamics and rows there */ \
+  X(lam, nn)                             /* multiplier of this stage's dynamics */ \
+  X(mu, (nx) + (nu) + (ng))              /* of its entries: u, x, rows (CasADi's signs) */ \
+  X(lbx, nx) X(ubx, nx) X(lbu, nu) X(ubu, nu) X(lg, ng) X(ug, ng) \
+  X(x_good, nx) X(u_good, nu) X(lam_good, nn) X(mu_good, (nx) + (nu) + (ng)) \
+  X(dx0, nx) X(du0, nu) X(lam0, nx) X(mu0, (nx) + (nu) + (ng))  /* a kept step */ \
+  X(x_ref, nx) X(u_ref, nu) X(lam_ref, nn) X(mu_ref, (nx) + (nu) + (ng)) \
+  X(dx_ref, nx) X(du_ref, nu) X(lam_qp_ref, nx) X(mu_qp_ref, (nx) + (nu) + (ng)) \
+  X(x_unit, nx) X(u_unit, nu)            /* the physical size of one unit of each entry */
+
 typedef struct {
-  double *x, *u, *ps;            /* the iterate and the stage's parameters */
-  double *x_try, *u_try;         /* a line search's trial point */
-  double *F, *g, *F_try, *g_try; /* dynamics and constraints at the iterate, at the trial */
-  double l, l_try;               /* the cost */
-  double *lam;                   /* multiplier of this stage's dynamics (size of x_{k+1}) */
-  double *mu;                    /* multipliers of its entries: u, x, rows (CasADi's signs) */
-  double *lbx, *ubx, *lbu, *ubu, *lg, *ug;
-  /* the last good solution: where a solve after a failure starts */
-  double *x_good, *u_good, *lam_good, *mu_good;
-  /* the step and the QP's multipliers, kept while a second-order correction is tried */
-  double *dx0, *du0, *lam0, *mu0;
+  double l, l_try;               /* the cost at the iterate, at the trial */
+#define IC_SQP_STAGE_POINTER(name, size) double* name;
+  IC_SQP_STAGE_ARRAYS(IC_SQP_STAGE_POINTER, 0, 0, 0, 0, 0)
+#undef IC_SQP_STAGE_POINTER
 } ic_sqp_stage;
 
 typedef struct {
@@ -144,26 +180,33 @@ typedef struct {
 } ic_sqp_options;
 
 typedef struct {
-  int status, iterations, qp_iterations;
+  int status, iterations, qp_iterations, restorations;
   double objective, primal, dual, complementarity, regularization;
   double time_derivatives, time_qp, time_globalization;
 } ic_sqp_stats;
 
 typedef struct {
   int N;
-  void* ctx;               /* the glue's context (the controller) */
+  ic_ocp ocp;
   ic_sqp_stage* stages;
   ic_qp qp;
   ic_sqp_options options;
   ic_sqp_stats stats;
   double multiplier_max, reg_last, last_alpha;  /* the largest multiplier of this solve */
+  double objective_scale;  /* the cost is multiplied by it (its gradient's size at the start) */
   int have_good, warm_qp, last_qp_status;
   int (*print)(const char* format, ...);  /* where print_level sends its lines (or NULL) */
   int elastic;             /* the last step's QP was solved in the elastic mode */
   /* the filter of the line search: (infeasibility, objective) pairs no iterate may be worse
-   * than in both, and the largest infeasibility allowed */
-  double filter_theta[IC_FILTER_SIZE], filter_phi[IC_FILTER_SIZE], theta_max;
+   * than in both; the largest infeasibility allowed, and below theta_min the objective may
+   * lead (an f-type step) */
+  double filter_theta[IC_FILTER_SIZE], filter_phi[IC_FILTER_SIZE], theta_max, theta_min;
   int filter_size;
+  /* the watchdog: after `shortened` steps shorter than 1 in a row, full steps are taken for
+   * a few iterations (watchdog > 0 counts them), judged against the iterate kept in *_ref */
+  int shortened, watchdog;
+  double watchdog_theta, watchdog_phi, watchdog_slope;
+  char mark;               /* how the last step was taken, for print_level 1 */
 } ic_sqp;
 
 /* ---- the memory of ic_sqp_setup, per stage and once (exactly what the setup functions
@@ -183,9 +226,9 @@ typedef struct {
    IC_M1((ng) * (nu)) + IC_M1((ng) * (nx)) + IC_M1((nu) + (nx) + (ng)) * 25 + \
    IC_M1(2 * ((nu) + (nx) + (ng)) + (nu) + (nx)))
 #define IC_QP_STAGE_INTS(nx, nu, ng, nn) (IC_M1((nu) + (nx) + (ng)) * 2)
+#define IC_SQP_STAGE_SIZE(name, size) + IC_M1(size)
 #define IC_SQP_STAGE_DOUBLES(nx, nu, ng, nn, nps) \
-  (IC_M1(nx) * 7 + IC_M1(nu) * 6 + IC_M1(nps) + IC_M1(nn) * 4 + IC_M1(ng) * 4 + \
-   IC_M1((nx) + (nu) + (ng)) * 3)
+  (0 IC_SQP_STAGE_ARRAYS(IC_SQP_STAGE_SIZE, nx, nu, ng, nn, nps))
 #define IC_STAGE_DOUBLES(nx, nu, ng, nn, nps, L) \
   (IC_LQ_STAGE_DOUBLES(nx, nu, nn, L) + IC_QP_STAGE_DOUBLES(nx, nu, ng, nn) + \
    IC_SQP_STAGE_DOUBLES(nx, nu, ng, nn, nps))

@@ -8,34 +8,6 @@
 #include "impactc_riccati.c"
 #include "impactc_qp.c"
 
-/* the glue an SQP needs, unused here */
-IC_STATIC double ic_now(void) { return 0.0; }
-IC_STATIC void ic_ocp_parameters(void* ctx, int k, const double* p, double* ps) {
-  (void)ctx; (void)k; (void)p; (void)ps;
-}
-IC_STATIC int ic_ocp_bounds(void* ctx, int k, const double* ps, double* lbx, double* ubx,
-                            double* lbu, double* ubu, double* lg, double* ug) {
-  (void)ctx; (void)k; (void)ps; (void)lbx; (void)ubx; (void)lbu; (void)ubu; (void)lg; (void)ug;
-  return 1;
-}
-IC_STATIC int ic_ocp_eval(void* ctx, int k, const double* x, const double* u, const double* ps,
-                          double* F, double* l, double* g) {
-  (void)ctx; (void)k; (void)x; (void)u; (void)ps; (void)F; (void)l; (void)g;
-  return 1;
-}
-IC_STATIC int ic_ocp_linearize(void* ctx, int k, const double* x, const double* u,
-                               const double* ps, ic_qp_stage* qs, double* F, double* l,
-                               double* g) {
-  (void)ctx; (void)k; (void)x; (void)u; (void)ps; (void)qs; (void)F; (void)l; (void)g;
-  return 1;
-}
-IC_STATIC int ic_ocp_hessian(void* ctx, int k, const double* x, const double* u,
-                             const double* ps, const double* lam, const double* mu_g,
-                             double sigma, ic_qp_stage* qs) {
-  (void)ctx; (void)k; (void)x; (void)u; (void)ps; (void)lam; (void)mu_g; (void)sigma; (void)qs;
-  return 1;
-}
-
 #include "impactc_sqp.c"
 
 int main(int argc, char** argv) {
