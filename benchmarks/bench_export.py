@@ -21,6 +21,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import bench_peers
+
 ROOT = Path(__file__).resolve().parent.parent
 HERE = Path(__file__).resolve().parent
 REPEAT = 3
@@ -360,7 +362,11 @@ def main() -> None:
              "## Issue 9's targets", "", *targets(rows), "", *CLOSING, "",
              "## IMPACT's export (impact-meco, sqpmethod + qrqp, its default -O1 build)", "",
              *impact_table(theirs, rows), "",
-             "## Where a step's time goes (callgrind)", "", *profile_table(profiles)]
+             "## Where a step's time goes (callgrind)", "", *profile_table(profiles), "",
+             "## Problems from other tools' examples (tests/data/peers)", "",
+             "From the file's guess, each tool's own status; the time of one solve (the "
+             "compiled controller built before), the median of a few.", "",
+             *bench_peers.section()]
     text = "\n".join(lines) + "\n"
     (HERE / "RESULTS.md").write_text(text)
     print(text)

@@ -231,3 +231,72 @@ def test_memory_macros_are_what_the_setup_takes(memory_program: Path, sizes: str
     assert out.returncode == 0, out.stdout + out.stderr
     words = out.stdout.split()
     assert words[1] == words[2] and words[4] == words[5], out.stdout
+
+
+# ---- the SQP on a hand-written toy OCP (tests/c/runtime/sqp_check.c, no CasADi) ----
+
+@pytest.fixture(scope="module")
+def sqp_program(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return compile_runtime_program(C_RUNTIME_TESTS / "sqp_check.c",
+                                   tmp_path_factory.mktemp("runtime") / "sqp_check")
+
+
+def run_sqp(program: Path, scenario: str) -> dict[str, float]:
+    result = subprocess.run([str(program), scenario], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 0 and "runtime error" not in result.stderr, result.stderr
+    words = result.stdout.split()
+    return {words[i]: float(words[i + 1]) for i in range(0, len(words), 2)}
+
+
+def toy_optimum(a: float = 1.0, x0: float = 0.0, xr: float = 1.0, umax: float = 2.0,
+                row: str = "", xN: float = 0.0) -> float:
+    """sqp_check.c's toy OCP written directly with CasADi (Opti, ipopt)."""
+    import casadi as ca
+    N, h, r, wN = 20, 0.1, 0.1, 10.0
+    opti = ca.Opti()
+    x, u = opti.variable(N + 1), opti.variable(N)
+    opti.subject_to(x[0] == x0)
+    for k in range(N):
+        opti.subject_to(x[k + 1] == x[k] + h * (a * ca.sin(x[k]) + u[k]))
+    opti.subject_to(opti.bounded(-umax, u, umax))
+    if row == "equal":
+        opti.subject_to(x[N] == xN)
+    if row == "cube":
+        opti.subject_to(x[N] ** 3 == 1)
+        opti.set_initial(x, 1.0)
+    opti.minimize(0.5 * ca.sumsqr(x[:N] - xr) + 0.5 * r * ca.sumsqr(u)
+                  + 0.5 * wN * (x[N] - xr) ** 2)
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "tol": 1e-12})
+    return float(opti.solve().value(opti.f))
+
+
+@pytest.mark.parametrize("scenario, reference", [
+    ("solve", {}), ("terminal", {"row": "equal", "xN": 1.5}),
+    ("first_qp_infeasible", {"row": "cube"}),
+    ("unstable", {"a": 8.0, "x0": 0.1, "xr": 0.0, "row": "equal", "xN": 0.0}),
+])
+def test_the_sqp_reaches_the_toys_optimum(sqp_program: Path, scenario: str,
+                                          reference: dict) -> None:
+    out = run_sqp(sqp_program, scenario)
+    assert out["status"] == 0, out
+    assert out["objective"] == pytest.approx(toy_optimum(**reference), rel=1e-8)
+    if scenario == "first_qp_infeasible":  # x_N^3 = 1 linearized at 0 has no solution
+        assert out["elastic"] >= 1 and out["xN"] == pytest.approx(1.0, abs=1e-9)
+    if scenario == "unstable":  # from states far off, through the restoration
+        assert out["restorations"] >= 1
+
+
+@pytest.mark.parametrize("scenario, status", [
+    ("max_iter_0", 1), ("max_iter_1", 1), ("max_time", 6), ("nan", 2), ("line_search", 5),
+    ("infeasible", 4), ("runaway", 4),
+])
+def test_every_way_the_sqp_stops_early_is_its_own_status(sqp_program: Path, scenario: str,
+                                                         status: int) -> None:
+    """Never 0: an iteration or time limit, a NaN, a step the objective refuses at a feasible
+    point; and 'infeasible' (4) only after a restoration ended at a point it could not make
+    feasible (x_N = 5 with |u| <= 0.1; an unstable state that runs away from |u| <= 2)."""
+    out = run_sqp(sqp_program, scenario)
+    assert out["status"] == status, out
+    if status == 4:
+        assert out["restorations"] >= 1

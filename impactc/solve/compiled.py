@@ -213,8 +213,8 @@ class CompiledBackend:
         return self._m
 
     def solve(self, w0: np.ndarray | None, p: np.ndarray, hot: bool) -> tuple[Any, ...]:
-        """(w, the solver's status, iterations): a hot start from the controller's own last
-        solution, else from w0 (the problem's guess if None)."""
+        """(w, the solver's status, iterations, lam_w, lam_g): a hot start from the
+        controller's own last solution, else from w0 (the problem's guess if None)."""
         m = self.m
         m.set("p", p)
         if hot:
@@ -223,7 +223,9 @@ class CompiledBackend:
             m.set_stages(self.stage_vector(self.nlp.w0 if w0 is None else w0))
         status = m.solve()
         w = m.stages()[self.nlp.w_from_stages]
-        return w, C_STATUS.get(status, f"status {status}"), int(m.stats["iterations"])
+        lam_w, lam_g = self.nlp.multipliers_from_stages(m.multipliers())
+        return (w, C_STATUS.get(status, f"status {status}"), int(m.stats["iterations"]), lam_w,
+                lam_g)
 
     def stage_vector(self, w: np.ndarray) -> np.ndarray:
         """The solver's stage vectors [x_0 u_0 ... x_N u_N] of a point w: its entries where w

@@ -170,8 +170,8 @@ class Solver:
         if refusal:
             run = (w0, float("nan"), refusal, 0, None, None)
         elif self.config.name == "impactc_sqp":
-            w, status, iterations = self._backend.solve(given, p, hot)
-            run = (w, float(self._objective(w, p)[0]), status, iterations, None, None)
+            w, status, iterations, lam_w, lam_g = self._backend.solve(given, p, hot)
+            run = (w, float(self._objective(w, p)[0]), status, iterations, lam_w, lam_g)
         else:
             run = self._run(w0, p, lbw, ubw, lbg, ubg, lam)
         w, f, solver_status, iterations, lam_w, lam_g = run

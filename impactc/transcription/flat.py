@@ -91,6 +91,9 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
     bounds = {k: ocp.stage(k).bounds.call([PS[k]]) for k in range(N + 1)}
     g, lbg, ubg, equality, lbw, ubw = [], [], [], [], [], []
     g_scale: list[float] = []  # each row's physical unit: a gap's is its state's
+    # each row's multiplier among a stage solver's [lam_0 mu_0 lam_1 mu_1 ...] (see
+    # stage_multipliers), and its sign: a gap here is x_{k+1} - F, there F - x_{k+1}
+    g_from, g_sign, mult_offset = [], [], _multiplier_offsets(ocp)
     for k in range(N + 1):
         c = ocp.stage(k)
         lbx, ubx, lbu, ubu, lg, ug = bounds[k]
@@ -101,6 +104,8 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
             ubg.append(ca.DM.zeros(rows))
             equality += [True] * rows
             g_scale += list(ocp.stage(k + 1).x_scale[:rows])
+            g_from += [mult_offset[k] + i for i in range(rows)]
+            g_sign += [-1.0] * rows
         if single and k > 0:
             rows = np.flatnonzero(~_infinite_bounds(c)).tolist()
             if rows:
@@ -109,12 +114,17 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
                 ubg.append(ubx[rows])
                 equality += [False] * len(rows)
                 g_scale += [c.x_scale[i] for i in rows]
+                g_from += [-1] * len(rows)  # no stage solver takes single shooting
+                g_sign += [0.0] * len(rows)
         if c.ng:
             g.append(cons[k])
             lbg.append(lg)
             ubg.append(ug)
             equality += list(c.equality)
             g_scale += [1.0] * c.ng
+            rows_at = mult_offset[k] + c.nx_next + c.nu + c.nx
+            g_from += [rows_at + i for i in range(c.ng)]
+            g_sign += [1.0] * c.ng
         if x_offset[k] >= 0:
             lbw.append(lbx[:own_x[k]])
             ubw.append(ubx[:own_x[k]])
@@ -132,6 +142,10 @@ def flatten(ocp: StageOcp, single: bool = False) -> Nlp:
                                    for k in range(N + 1)])
     trajectories["w_scale"] = stage_scales[trajectories["w_from_stages"]]
     trajectories["g_scale"] = np.array(g_scale, dtype=float)
+    trajectories["lam_w_from_stages"] = _bound_multipliers(ocp, mult_offset)[
+        trajectories["w_from_stages"]]
+    trajectories["lam_g_from_stages"] = np.array(g_from, dtype=int)
+    trajectories["lam_g_sign"] = np.array(g_sign, dtype=float)
     return Nlp(problem=problem, method=ocp.method, w=w, p=p,
                f=sum((cost[k] for k in sorted(cost)), ca.MX(0)),
                g=ca.vertcat(empty, *g), lbg=ca.vertcat(empty, *lbg),
@@ -157,6 +171,28 @@ def _w_from_stages(ocp: StageOcp, x_offset: list[int], u_offset: list[int], own_
         where[u_offset[k]: u_offset[k] + c.nu] = position + np.arange(c.nu)
         position += c.nu
     return where
+
+
+def _multiplier_offsets(ocp: StageOcp) -> list[int]:
+    """Where stage k's multipliers start in [lam_0 mu_0 lam_1 mu_1 ...]: lam_k those of its
+    dynamics (nx_next), mu_k those of its entries (u's bounds, x's, then its rows)."""
+    offsets, n = [], 0
+    for k in range(ocp.N + 1):
+        c = ocp.stage(k)
+        offsets.append(n)
+        n += c.nx_next + c.nu + c.nx + c.ng
+    return offsets
+
+
+def _bound_multipliers(ocp: StageOcp, offsets: list[int]) -> np.ndarray:
+    """For every entry of the stage vectors [x_0 u_0 ... x_N u_N], where its bound's multiplier
+    sits among the stage multipliers."""
+    where = []
+    for k in range(ocp.N + 1):
+        c = ocp.stage(k)
+        mu = offsets[k] + c.nx_next
+        where += [mu + c.nu + i for i in range(c.nx)] + [mu + i for i in range(c.nu)]
+    return np.array(where, dtype=int)
 
 
 def _slack_index(ocp: StageOcp, u_offset: list[int]) -> tuple[tuple[int, int, int, str, int],

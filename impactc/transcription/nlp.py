@@ -62,6 +62,11 @@ class Nlp:
     # it (a variable's `scale`), and so is a gap's row; 1 where there is none
     w_scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
     g_scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # the multipliers of w's bounds and of g's rows among a stage solver's [lam_0 mu_0 ...]
+    # (-1: none there), and the rows' signs (a gap's is the opposite there)
+    lam_w_from_stages: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    lam_g_from_stages: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    lam_g_sign: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def N(self) -> int:
@@ -112,6 +117,12 @@ class Nlp:
         if T is not None and self.T_index >= 0:
             w[self.T_index] = T
         return w
+
+    def multipliers_from_stages(self, stage: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lam_w, lam_g) in CasADi's convention from a stage solver's multipliers."""
+        lam_g = np.where(self.lam_g_from_stages >= 0,
+                         self.lam_g_sign * stage[np.maximum(self.lam_g_from_stages, 0)], 0.0)
+        return stage[self.lam_w_from_stages], lam_g
 
     def functions(self) -> dict[str, ca.Function]:
         """The named CasADi Functions of the NLP."""

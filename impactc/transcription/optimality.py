@@ -6,12 +6,15 @@ with multipliers in CasADi's convention (positive at an upper bound, negative at
 stationarity  grad f + J' lam_g + lam_w = 0. Three residuals, each compared with its tolerance:
 
 - primal: the largest bound violation, each divided by max(1, |bound|);
-- dual: |grad f + J' lam_g + lam_w|_inf divided by Ipopt's s_d = max(100, the mean |multiplier|)
-  / 100: the mean, not the largest, so that one huge multiplier (a soft constraint's weight of
-  1e9) cannot make the residual look small;
-- complementarity: for every multiplier, its size (over s_d) times the distance to the bound it
-  pushes against (over max(1, |bound|)); a multiplier that pushes against an infinite bound has
-  the wrong sign and counts with its full size.
+- dual: every variable's stationarity grad f + J' lam_g + lam_w, divided by the size of the
+  terms it balances there (|grad f| + |J|' |lam_g| + |lam_w| in that variable, at least 1): a
+  huge multiplier (a soft constraint's weight of 1e9) makes only its own variable's balance
+  relative, never the others' residuals small, and an absurd scale's round-off is not taken
+  for a residual;
+- complementarity: for every multiplier, its size (over Ipopt's s_d = max(100, the mean
+  |multiplier|) / 100) times the distance to the bound it pushes against (over max(1,
+  |bound|)); a multiplier that pushes against an infinite bound has the wrong sign and counts
+  with its full size.
 
 Each is measured twice, for the variables as the solver has them and in physical units (w
 times its `scale`, a gap's row times its state's: the problem as the user wrote it), and the
@@ -82,13 +85,14 @@ def _complementarity(value: Any, lower: Any, upper: Any, lam: Any, unit: Any,
     return ca.mmax(ca.vertcat(0, up, lo))
 
 
-def _residuals(nlp: Nlp, grad_L: Any, lam_w: Any, lam_g: Any, w_unit: Any,
+def _residuals(nlp: Nlp, grad_L: Any, terms: Any, lam_w: Any, lam_g: Any, w_unit: Any,
                g_unit: Any) -> tuple[Any, Any, Any]:
-    """(primal, dual, complementarity) with w's entries w_unit and g's rows g_unit in size."""
+    """(primal, dual, complementarity) with w's entries w_unit and g's rows g_unit in size
+    (terms: the size of what each variable's stationarity sums, in the solver's units)."""
     count = max(1, nlp.nw + nlp.ng)
     mean = (ca.sum1(ca.fabs(lam_w / w_unit)) + ca.sum1(ca.fabs(lam_g / g_unit))) / count
     s_d = ca.fmax(S_MAX, mean) / S_MAX
-    dual = ca.norm_inf(grad_L / w_unit) / s_d
+    dual = ca.mmax(ca.vertcat(0, ca.fabs(grad_L) / ca.fmax(w_unit, terms)))
     primal = ca.fmax(_violation(nlp.w, nlp.lbw, nlp.ubw, w_unit),
                      _violation(nlp.g, nlp.lbg, nlp.ubg, g_unit))
     complementarity = ca.fmax(_complementarity(nlp.w, nlp.lbw, nlp.ubw, lam_w, w_unit, s_d),
@@ -104,11 +108,14 @@ def residual_function(nlp: Nlp, name: str = "residuals") -> ca.Function:
     grad_f = ca.gradient(nlp.f, w)
     jt_lam = ca.jtimes(nlp.g, w, lam_g, True) if nlp.ng else ca.MX.zeros(nlp.nw)
     grad_L = grad_f + jt_lam + lam_w
+    jacobian_terms = ca.mtimes(ca.fabs(ca.jacobian(nlp.g, w)).T, ca.fabs(lam_g)) if nlp.ng \
+        else ca.MX.zeros(nlp.nw)
+    terms = ca.fabs(grad_f) + jacobian_terms + ca.fabs(lam_w)
     ones_w, ones_g = ca.DM.ones(nlp.nw), ca.DM.ones(nlp.ng)
     w_unit = ca.DM(nlp.w_scale) if nlp.w_scale.size == nlp.nw else ones_w
     g_unit = ca.DM(nlp.g_scale) if nlp.g_scale.size == nlp.ng else ones_g
-    solver = _residuals(nlp, grad_L, lam_w, lam_g, ones_w, ones_g)
-    physical = _residuals(nlp, grad_L, lam_w, lam_g, w_unit, g_unit)
+    solver = _residuals(nlp, grad_L, terms, lam_w, lam_g, ones_w, ones_g)
+    physical = _residuals(nlp, grad_L, terms, lam_w, lam_g, w_unit, g_unit)
     worst = [ca.fmax(a, b) for a, b in zip(solver, physical, strict=True)]
     return ca.Function(name, [w, p, lam_w, lam_g], worst,
                        ["w", "p", "lam_w", "lam_g"], ["primal", "dual", "complementarity"])

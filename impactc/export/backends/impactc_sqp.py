@@ -38,6 +38,21 @@ OPTIONS: dict[str, Any] = {
 }
 
 
+# what each status of the exported solve means (the header and the README list them)
+STATUSES = (
+    ("IMPACT_SUCCESS", 0, "solved: converged, its KKT residuals (in the solver's variables and "
+     "in physical units) within the tolerances"),
+    ("IMPACT_MAX_ITER", 1, "stopped after max_iter iterations without converging"),
+    ("IMPACT_NOT_FINITE", 2, "a parameter, the start or an iterate became NaN or infinite"),
+    ("IMPACT_SOLVER_ERROR", 3, "a generated function failed, or no QP could be solved"),
+    ("IMPACT_INFEASIBLE", 4, "locally infeasible: the feasibility restoration ended at a point "
+     "whose violations it could not decrease, the dynamics holding"),
+    ("IMPACT_LINE_SEARCH", 5, "no step was acceptable from a feasible point"),
+    ("IMPACT_TIME_LIMIT", 6, "the time budget (max_time) ran out"),
+    ("IMPACT_RTI_STEP", 7, "one real-time iteration was taken (not a claim of convergence)"),
+)
+
+
 def options_of(nlp: Nlp) -> dict[str, Any]:
     given = nlp.problem.solver.options if nlp.problem.solver.name == "impactc_sqp" else {}
     return {**OPTIONS, **given}
@@ -232,6 +247,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "x_nominal": _c_numbers(x_nominal), "u_nominal": _c_numbers(u_nominal),
         "x_offset": _c_ints(x_offset), "u_offset": _c_ints(u_offset),
         "x_total": max(1, x_nominal.size), "u_total": max(1, u_nominal.size),
+        "multiplier_total": max(1, sum(d[3] + d[0] + d[1] + d[2] for d in stage_dims)),
         "options": {k: (repr(float(v)) if isinstance(v, float) else
                         (int(v) if isinstance(v, bool) else v)) for k, v in options.items()},
         "hessian_exact": int(options["hessian"] == "exact"),
@@ -239,6 +255,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         **_patterns(distinct),
         "c_sources": [code.source], "runtime_files": list(RUNTIME),
         "solver_manifest": {"name": "impactc_sqp", "options": options},
+        "statuses": STATUSES,
     }
 
 

@@ -180,7 +180,10 @@ typedef struct {
 } ic_sqp_options;
 
 typedef struct {
-  int status, iterations, qp_iterations, restorations;
+  int status, iterations, qp_iterations;
+  /* how often the globalization's mechanisms acted: feasibility restorations, accepted
+   * second-order corrections, watchdogs started, QPs solved l1-elastically */
+  int restorations, corrections, watchdogs, elastic;
   double objective, primal, dual, complementarity, regularization;
   double time_derivatives, time_qp, time_globalization;
 } ic_sqp_stats;

@@ -332,6 +332,7 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
       if (sqp->qp.verified || sqp->options.rti || curvature >= -1e-10 * diagonal) break;
     } else if (status == IC_QP_INFEASIBLE && !elastic) {
       elastic = 1;
+      ++sqp->stats.elastic;
       ic_sqp_elastic(sqp, ic_max(1e3, 10.0 * sqp->multiplier_max));
       continue;
     } else if (status != IC_QP_NOT_CONVEX) {
@@ -402,7 +403,8 @@ IC_STATIC int ic_sqp_evaluate_trial(ic_sqp* sqp, double alpha) {
 }
 
 /* Accept the trial point (a step of length alpha): the multipliers move as far towards the
- * QP's (which are full multipliers, not steps). */
+ * QP's (which are full multipliers, not steps). An elastic QP's are its penalty's weight where
+ * an entry was violated, not the problem's: after its step they start again from zero. */
 IC_STATIC void ic_sqp_accept(ic_sqp* sqp, double alpha) {
   int k, i;
   for (k = 0; k <= sqp->N; ++k) {
@@ -410,6 +412,11 @@ IC_STATIC void ic_sqp_accept(ic_sqp* sqp, double alpha) {
     const ic_qp_stage* q = &sqp->qp.stages[k];
     ic_copy(q->nu, s->u_try, s->u);
     ic_copy(q->nx, s->x_try, s->x);
+    if (sqp->elastic) {
+      ic_fill(q->nxn, 0.0, s->lam);
+      ic_fill(q->nc, 0.0, s->mu);
+      continue;
+    }
     if (k < sqp->N) {
       const double* lam_qp = sqp->qp.stages[k + 1].lam;
       for (i = 0; i < q->nxn; ++i) s->lam[i] += alpha * (lam_qp[i] - s->lam[i]);
@@ -507,6 +514,7 @@ IC_STATIC int ic_sqp_correction_qp(ic_sqp* sqp) {
 #define IC_S_THETA 1.1
 #define IC_S_PHI 2.3
 #define IC_DELTA 1.0
+#define IC_ALPHA_FLOOR 1e-12  /* where alpha_min is 0: a feasible point */
 #define IC_SOC_MAX 4
 #define IC_KAPPA_SOC 0.99
 #define IC_WATCHDOG_TRIGGER 3
@@ -607,7 +615,7 @@ IC_STATIC int ic_sqp_corrections(ic_sqp* sqp, double theta, double phi, double s
     theta_try = ic_sqp_infeasibility(sqp, 1, &phi_try);
     accept = ic_sqp_acceptable(sqp, theta, phi, slope, 1.0, theta_try, phi_try, f_type);
     ic_sqp_trace(sqp, 1.0, " corrected", theta_try, phi_try, theta, phi, slope, accept);
-    if (accept) return 1;
+    if (accept) return ++sqp->stats.corrections, 1;
     if (!(theta_try <= IC_KAPPA_SOC * previous)) break;
     previous = theta_try;
   }
@@ -645,7 +653,7 @@ IC_STATIC int ic_sqp_backtrack(ic_sqp* sqp, double theta, double phi, double slo
       return IC_SQP_SOLVED;
     }
     alpha *= 0.5;
-    if (alpha < alpha_min) return IC_SQP_LINE_SEARCH;
+    if (alpha < alpha_min || alpha < IC_ALPHA_FLOOR) return IC_SQP_LINE_SEARCH;
   }
 }
 
@@ -717,6 +725,7 @@ IC_STATIC int ic_sqp_line_search(ic_sqp* sqp) {
     sqp->watchdog_phi = phi;
     sqp->watchdog_slope = slope;
     sqp->watchdog = 1;
+    ++sqp->stats.watchdogs;
     sqp->shortened = 0;
     sqp->mark = 'w';
     ic_sqp_accept(sqp, 1.0);
@@ -983,7 +992,8 @@ IC_STATIC int ic_sqp_restoration(ic_sqp* sqp, double start) {
 
 IC_STATIC void ic_sqp_clear_stats(ic_sqp* sqp) {
   ic_sqp_stats* st = &sqp->stats;
-  st->iterations = st->qp_iterations = st->restorations = 0;
+  st->iterations = st->qp_iterations = 0;
+  st->restorations = st->corrections = st->watchdogs = st->elastic = 0;
   st->time_derivatives = st->time_qp = st->time_globalization = 0.0;
   st->primal = st->dual = st->complementarity = HUGE_VAL;
   st->regularization = 0.0;
@@ -1093,7 +1103,11 @@ IC_STATIC int ic_sqp_step(ic_sqp* sqp, int full_step, double start) {
   } else {
     status = ic_sqp_line_search(sqp);
   }
-  if (status == IC_SQP_LINE_SEARCH) return ic_sqp_restoration(sqp, start);
+  if (status == IC_SQP_LINE_SEARCH) {
+    /* feasible already: a restoration has nothing to restore; the step was no descent */
+    double phi, theta = ic_sqp_infeasibility(sqp, 0, &phi);
+    return theta <= sqp->options.tol_feasibility ? status : ic_sqp_restoration(sqp, start);
+  }
   return status == IC_SQP_SOLVED ? ic_sqp_relinearize(sqp) : status;
 }
 
