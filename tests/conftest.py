@@ -47,6 +47,9 @@ def pytest_configure(config: pytest.Config) -> None:
         os.environ.pop(name, None)
     # no __pycache__ in the exported folders that the tests' Python programs import from
     os.environ["PYTHONDONTWRITEBYTECODE"] = "1"
+    # the exported folders compile at -O1, in half the time of their Makefiles' -O2 (the same
+    # strict warnings; test_export builds one at the default flags)
+    os.environ["CFLAGS"] = "-O1"
     made = []
     for name in SESSION_FOLDERS:
         folder = tempfile.mkdtemp(prefix=f"{name.lower()}-")
@@ -61,7 +64,7 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 
 
 # fixtures that build C: a test that uses one needs a compiler
-BUILD_FIXTURES = {"exported", "folders", "builds", "fmu_folder"}
+BUILD_FIXTURES = {"exported", "folders", "builds", "fmu_folder", "sqp_folders"}
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -261,6 +264,25 @@ class Exported(Mapping):
 @pytest.fixture(scope="session")
 def exported(builds: Builds) -> Exported:
     return Exported(builds)
+
+
+class SqpFolders(dict):
+    """Examples exported with impactc_sqp, the default backend (its C compiles in seconds),
+    each built when a test first asks for it; the label test_export_impactc_sqp uses too."""
+
+    def __init__(self, builds: Builds):
+        super().__init__()
+        self.builds = builds
+
+    def __missing__(self, name: str) -> Path:
+        folder = self.builds.of(name, f"impactc_sqp-{name}", solver="impactc_sqp")
+        self[name] = folder
+        return folder
+
+
+@pytest.fixture(scope="session")
+def sqp_folders(builds: Builds) -> SqpFolders:
+    return SqpFolders(builds)
 
 
 def compile_once(output: Path, command: list[str], cwd: Path) -> Path:

@@ -3,6 +3,7 @@ numbers agree with the Python solve; memory, dependencies and the C API are chec
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -144,17 +145,31 @@ def test_self_contained_libm_only(exported: dict[str, Path]) -> None:
     assert "casadi" not in out
 
 
-def test_folder_builds_with_cmake_after_a_move(exported: dict[str, Path], tmp_path: Path) -> None:
+def test_folder_builds_with_cmake_after_a_move(sqp_folders, tmp_path: Path) -> None:
     if shutil.which("cmake") is None:
         pytest.skip("cmake is not installed")
     moved = tmp_path / "elsewhere" / "motor"
-    shutil.copytree(exported["motor"], moved)
+    shutil.copytree(sqp_folders["motor"], moved)
     for artifact in moved.glob("*.o"):
         artifact.unlink()
-    sh(["cmake", "-S", ".", "-B", "cmake-build", "-DCMAKE_BUILD_TYPE=Release"], moved)
+    sh(["cmake", "-S", ".", "-B", "cmake-build"], moved)
     sh(["cmake", "--build", "cmake-build", "-j2"], moved)
     out = sh(["./cmake-build/hello_world_motor"], moved)
     assert "step  9: status 0" in out
+
+
+def test_the_makefiles_own_flags_build_under_strict_warnings(builds, tmp_path: Path) -> None:
+    """The tests build at -O1 (CFLAGS, see conftest); the Makefile's default is -O2, whose
+    flow analysis warns of more: the impactc_sqp folder builds there too, -Werror."""
+    folder = tmp_path / "motor"
+    shutil.copytree(builds.of("motor", "impactc_sqp-motor-default-flags", solver="impactc_sqp"),
+                    folder)
+    sh(["make", "clean"], folder)
+    environment = {k: v for k, v in os.environ.items() if k != "CFLAGS"}
+    result = subprocess.run(["make", "-j2"], cwd=folder, capture_output=True, text=True,
+                            env=environment, timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert " -O2 " in result.stdout and "-Werror" in result.stdout
 
 
 def test_generated_files_are_marked_and_have_no_leftover_tags(exported: dict[str, Path]) -> None:
@@ -238,12 +253,13 @@ def test_registry_codegen_flags_are_what_casadi_generates(tmp_path: Path) -> Non
 
 
 def test_smoke_run_judges_the_library_not_the_loop(tmp_path: Path) -> None:
-    """The race car's qrqp export solves its first step and fails at step 2 of the hello
-    world's loop: the build succeeds and says so. min_time has no x_current: one solve."""
+    """The race car's qrqp export (N 30) solves its first step and fails at step 1 of the
+    hello world's loop: the build succeeds and says so. min_time has no x_current: one
+    solve."""
     result = run_cli("build", "problems/race_car.yaml", "--solver", "sqpmethod", "--qpsol",
-                     "qrqp", "-o", str(tmp_path / "race_car"))
+                     "qrqp", "--N", "30", "-o", str(tmp_path / "race_car"))
     assert result.returncode == 0, result.stderr
-    assert "closed loop did not solve step 2" in result.stderr
+    assert "closed loop did not solve step 1" in result.stderr
     assert "step  0: status 0" in result.stdout
     once = run_cli("build", "problems/min_time.yaml", "--solver", "sqpmethod", "-o",
                    str(tmp_path / "min_time"))

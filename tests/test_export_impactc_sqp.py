@@ -52,8 +52,11 @@ class Folders(dict):
 
     def __missing__(self, name: str) -> Path:
         problem = name.removesuffix("_rti").removesuffix("_tight")
-        folder = self.builds.folder(f"impactc_sqp-{name}", lambda out: build(
-            nlp_for(name), out, f"{problem}.yaml"))
+        if name == problem:  # the file as it is: the build other modules share
+            folder = self.builds.of(name, f"impactc_sqp-{name}", solver="impactc_sqp")
+        else:
+            folder = self.builds.folder(f"impactc_sqp-{name}", lambda out: build(
+                nlp_for(name), out, f"{problem}.yaml"))
         self[name] = folder
         return folder
 

@@ -19,8 +19,7 @@ pytestmark = [pytest.mark.c, pytest.mark.octave]
 
 
 @pytest.fixture(scope="module")
-def mex_folders(exported: dict[str, Path],
-                tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+def mex_folders(sqp_folders, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """The motor's and the pendulum's folders with their MEX files (in copies of their own:
     the exported folders are shared)."""
     mkoctfile = require_tool("mkoctfile")
@@ -28,7 +27,7 @@ def mex_folders(exported: dict[str, Path],
     copies = {}
     for name in ("motor", "pendulum"):
         folder = copies[name] = tmp_path_factory.mktemp("mex") / name
-        shutil.copytree(exported[name], folder)
+        shutil.copytree(sqp_folders[name], folder)
         result = subprocess.run([mkoctfile, "--mex", "-DMATLAB_MEX_FILE", f"{name}_mex.c",
                                  f"{name}.c", f"{name}_casadi.c", "-o", f"{name}_mex"],
                                 cwd=folder, capture_output=True, text=True, timeout=900)

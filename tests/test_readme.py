@@ -117,9 +117,9 @@ def test_readme_commands_run_as_shown(clean_copy: Path) -> None:
         run(command, clean_copy)
 
 
-def test_exported_readme_commands_run_as_shown(exported, tmp_path: Path) -> None:
+def test_exported_readme_commands_run_as_shown(sqp_folders, tmp_path: Path) -> None:
     folder = tmp_path / "motor"
-    shutil.copytree(exported["motor"], folder)
+    shutil.copytree(sqp_folders["motor"], folder)
     found, _ = commands((folder / "README.md").read_text())
     assert found
     for command in found:

@@ -19,10 +19,10 @@ pytestmark = pytest.mark.c
 
 
 @pytest.mark.sanitize
-def test_sfunctions_in_a_closed_loop_under_sanitizers(exported: dict[str, Path],
+def test_sfunctions_in_a_closed_loop_under_sanitizers(sqp_folders,
                                                       tmp_path: Path) -> None:
     cc = require_tool("cc")
-    folder = exported["motor"]
+    folder = sqp_folders["motor"]
     generated = tmp_path / "motor_casadi.o"
     subprocess.run([cc, "-std=c99", *SANITIZE, "-c", "-o", str(generated),
                     str(folder / "motor_casadi.c")], check=True, capture_output=True)
@@ -38,9 +38,9 @@ def test_sfunctions_in_a_closed_loop_under_sanitizers(exported: dict[str, Path],
     assert run.stdout.count("ok ") == 13
 
 
-def test_sfunction_sources_compile_strictly_against_the_harness(exported: dict[str, Path]) -> None:
+def test_sfunction_sources_compile_strictly_against_the_harness(sqp_folders) -> None:
     cc = require_tool("cc")
-    folder = exported["cart_pendulum_dae"]
+    folder = sqp_folders["cart_pendulum_dae"]
     for source in ("cart_pendulum_dae_sfunction.c", "cart_pendulum_dae_plant_sfunction.c",
                    "cart_pendulum_dae_cost_sfunction.c"):
         result = subprocess.run([cc, *STRICT, "-fsyntax-only", f"-I{HARNESS}", source],
@@ -48,8 +48,8 @@ def test_sfunction_sources_compile_strictly_against_the_harness(exported: dict[s
         assert result.returncode == 0, result.stderr
 
 
-def test_slx_is_a_valid_opc_package_with_the_problems_blocks(exported: dict[str, Path]) -> None:
-    folder = exported["motor"]
+def test_slx_is_a_valid_opc_package_with_the_problems_blocks(sqp_folders) -> None:
+    folder = sqp_folders["motor"]
     with zipfile.ZipFile(folder / "motor.slx") as archive:
         names = archive.namelist()
         assert names == sorted(names)
@@ -86,15 +86,15 @@ def test_slx_is_a_valid_opc_package_with_the_problems_blocks(exported: dict[str,
     assert sample.get("Name") == "Ts" and float(sample.find("Value").text) == 0.1666 / 50
 
 
-def test_the_slx_of_a_problem_without_x_current(exported: dict[str, Path]) -> None:
-    with zipfile.ZipFile(exported["min_time"] / "min_time.slx") as archive:
+def test_the_slx_of_a_problem_without_x_current(sqp_folders) -> None:
+    with zipfile.ZipFile(sqp_folders["min_time"] / "min_time.slx") as archive:
         diagram = etree.fromstring(archive.read("simulink/blockdiagram.xml"))
     mpc = diagram.findall(".//Block")[0]
     assert "port_label('input', 1, 'start')" in mpc.find("Mask/Display").text
 
 
-def test_build_scripts_use_relative_paths(exported: dict[str, Path]) -> None:
-    folder = exported["motor"]
+def test_build_scripts_use_relative_paths(sqp_folders) -> None:
+    folder = sqp_folders["motor"]
     for script in ("build_motor_sfunction.m", "build_motor_mex.m"):
         text = (folder / script).read_text()
         assert "mex(" in text and "/tmp" not in text and str(ROOT) not in text
