@@ -6,6 +6,7 @@ Exit codes: 0 ok, 1 a problem in the user's input, 2 usage or environment, 3 sol
 
 from __future__ import annotations
 
+import errno
 import functools
 import json
 import sys
@@ -27,6 +28,8 @@ def _guarded(command: Callable[..., int | None]) -> Callable[..., None]:
 
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> None:
+        from impactc.frontend.native import POLICY
+        policy = POLICY.set(POLICY.get())  # what a command asks for lasts as long as it
         try:
             code = command(*args, **kwargs) or 0
         except ProblemError as err:
@@ -47,6 +50,12 @@ def _guarded(command: Callable[..., int | None]) -> Callable[..., None]:
             code = EXIT_INTERNAL
         except (click.exceptions.Exit, click.ClickException, KeyboardInterrupt):
             raise
+        except OSError as err:  # the environment: a full disk, a permission, a device
+            where = f" ({err.filename})" if err.filename else ""
+            full = err.errno in (errno.ENOSPC, errno.EDQUOT)
+            click.echo(f"impactc: error: {'the disk is full' if full else err.strerror or err}"
+                       f"{where}", err=True)
+            code = EXIT_ENVIRONMENT
         except Exception as err:  # an impactc bug: short line, details only on request
             click.echo(f"impactc: internal error: {type(err).__name__}: {err}", err=True)
             if _debug():
@@ -55,9 +64,38 @@ def _guarded(command: Callable[..., int | None]) -> Callable[..., None]:
                 click.echo("impactc: set IMPACTC_DEBUG=1 for the traceback; please report it",
                            err=True)
             code = EXIT_INTERNAL
+        finally:
+            POLICY.reset(policy)
         sys.exit(code)
 
     return wrapper
+
+
+def _writable_output(path: str | None, option: str, inputs: Any = ()) -> None:
+    """An output may never be one of the inputs (a problem, model, guess, plant or schedule
+    file): writing it would destroy the user's file."""
+    if not path:
+        return
+    import os
+    target = os.path.realpath(path)
+    for name in inputs:
+        if os.path.realpath(name) == target:
+            raise UsageError(f"{option} {path} is one of the inputs ({name}): impactc never "
+                             "overwrites an input; choose another file")
+
+
+PLOT_FORMATS = ("png", "pdf", "svg", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
+
+
+def _plot_output(path: str | None, inputs: Any = ()) -> None:
+    """A plot's file: its suffix one of the formats matplotlib writes, and not an input."""
+    if not path:
+        return
+    suffix = path.rsplit(".", 1)[-1].lower() if "." in path.rsplit("/", 1)[-1] else ""
+    if suffix not in PLOT_FORMATS:
+        raise UsageError(f"--plot {path}: the file's suffix names its format; one of "
+                         f"{', '.join(PLOT_FORMATS)}")
+    _writable_output(path, "--plot", inputs)
 
 
 def _debug() -> bool:
@@ -98,7 +136,9 @@ def check(files: tuple[str, ...], as_json: bool, output_format: str, depfile: st
     if depfile:
         from impactc.export.fingerprint import depfile_text
         inputs = [i for r in results for i in (r.problem.inputs if r.problem else (r.file,))]
-        _write_depfile(depfile, depfile_text(depfile, tuple(dict.fromkeys(inputs))))
+        _writable_output(depfile, "--depfile", [*files, *inputs])
+        names = tuple(dict.fromkeys(inputs))
+        _write_depfile(depfile, depfile_text(depfile, names), names)
     if as_json:
         output_format = "json"
     if output_format in ("json", "github", "sarif"):
@@ -139,6 +179,9 @@ def _problem_options(command: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--N", "N", type=click.IntRange(min=1),
                      help="Override the number of intervals."),
         click.option("--integrator", type=click.Choice(list(INTEGRATORS))),
+        click.option("--native", is_flag=True,
+                     help="Run the model's native code (an FMU's binary, an External in a "
+                          "serialized Function), as 'native: true' in its file would."),
     ]
     for option in reversed(options):
         command = option(command)
@@ -147,10 +190,13 @@ def _problem_options(command: Callable[..., Any]) -> Callable[..., Any]:
 
 def _load(file: str, sets: tuple[str, ...], solver: str | None, qpsol: str | None,
           solver_options: tuple[str, ...], method: str | None, N: int | None,
-          integrator: str | None) -> Any:
+          integrator: str | None, native: bool = False) -> Any:
     """The checked problem (IR 1), its warnings printed first (on stderr, before any result)."""
+    from impactc.frontend.native import POLICY, YES
     from impactc.frontend.overrides import Overrides
     from impactc.pipeline import load_problem
+    if native:  # for this command (_guarded restores the policy after it)
+        POLICY.set(YES)
     overrides = Overrides(Overrides.parse_sets(sets), solver, qpsol, method, N, integrator,
                           Overrides.parse_options(solver_options))
     problem = load_problem(file, overrides)
@@ -174,7 +220,9 @@ def _compile(file: str, **problem: Any) -> Any:
 def solve(file: str, as_json: bool, plot: str | None, **problem: Any) -> int:
     """Solve the problem once in Python and report the solution."""
     from impactc.pipeline import solve as solve_once
+    _plot_output(plot, [file])
     nlp = _compile(file, **problem)
+    _plot_output(plot, nlp.problem.inputs)
     result = solve_once(nlp)
     if as_json:
         click.echo(json.dumps(result.to_json(nlp), allow_nan=False))
@@ -241,6 +289,8 @@ def _flags(no_compile: bool, allow_existing: bool, force: bool,
     for key in ("solver", "qpsol", "method", "N", "integrator"):
         if options[key] is not None:
             flags += [f"--{key}", str(options[key])]
+    if options.get("native"):
+        flags.append("--native")
     return flags
 
 
@@ -259,7 +309,9 @@ def _build_one(file: str, output: str | None, no_compile: bool, allow_existing: 
         checked = replace(checked, export=tuple(dict.fromkeys(checked.export + exports)))
     target = Path(output) if output else Path("build") / checked.name
     if depfile:
-        _write_depfile(depfile, depfile_text(str(target / MANIFEST), checked.inputs))
+        _writable_output(depfile, "--depfile", [file, *checked.inputs])
+        _write_depfile(depfile, depfile_text(str(target / MANIFEST), checked.inputs),
+                       (str(target / MANIFEST), *checked.inputs))
     if not force and up_to_date(checked, target, not no_compile):
         click.echo(f"{target} is up to date (built from the same inputs); --force rebuilds")
         return 0
@@ -276,8 +328,14 @@ def _build_one(file: str, output: str | None, no_compile: bool, allow_existing: 
     return 0
 
 
-def _write_depfile(path: str, text: str) -> None:
+def _write_depfile(path: str, text: str, names: tuple[str, ...] = ()) -> None:
     from pathlib import Path
+
+    from impactc.export.fingerprint import unmakeable
+    refused = unmakeable((path, *names))
+    if refused:
+        raise UsageError(f"--depfile: make cannot name the file {refused[0]!r} (a newline, tab, "
+                         "';', '=' or backslash in its name); rename it or drop --depfile")
     try:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         Path(path).write_text(text)
@@ -332,7 +390,13 @@ def simulate(file: str, duration: float | None, steps: int | None, plant: str | 
 
     from impactc import pipeline
     from impactc.simulate import closed_loop as sim
+    given = [f for f in (file, plant, schedule) if f]
+    _writable_output(csv_path, "--csv", given)
+    _plot_output(plot, given)
     nlp = _compile(file, **problem)
+    given += list(nlp.problem.inputs)
+    _writable_output(csv_path, "--csv", given)
+    _plot_output(plot, given)
     if not nlp.problem.x_current:
         raise click.UsageError("the problem has no x_current parameter (an 'at: t0' "
                                "constraint x == parameter): it cannot take a measured state")

@@ -25,6 +25,9 @@ VALUES: list[Any] = [
     "x**x**x**x", "(((", "sin(", "a" * 300, "x[100]", "vertcat()", "1e999", "lambda: 0",
     "x.__class__", "[1, 2]", "x == x", "-10 <= 10", "\n", "\t", "é", [], [1], [[1, 2], [3]],
     [[[[[]]]]], {}, {"a": 1}, {"file": "missing.yaml"}, {"free": True}, [None] * 50,
+    # numbers no double or C int holds, and a model's consent to run native code
+    10 ** 400, 3_000_000_000, "Infinity", "1e400", {"native": True},
+    {"file": "/proc/self/pagemap"}, {"type": "fmu", "file_name": "x.fmu"},
 ]
 EXPRESSION_EDITS = ["+", "*", "**", "(", ")", "[", "]", ",", ".", "@", "==", "<=", "x", "1e400",
                     "/0", "__", "'", '"', " ", "T", "t", "sumsqr(", "if", "not"]

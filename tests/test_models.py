@@ -169,7 +169,8 @@ def fmu_model_file(tmp_path: Path, first_state: str = "theta") -> Path:
     model = tmp_path / "m.yaml"
     model.write_text(f"differential_states: [{{name: {first_state}}}, {{name: omega}}]\n"
                      "controls: [{name: v}]\n"
-                     f"equations: {{external: {{type: fmu, file_name: {fmu.name}}}}}\n")
+                     f"equations: {{external: {{type: fmu, file_name: {fmu.name}, "
+                     "native: true}}\n")
     return model
 
 
@@ -251,7 +252,8 @@ def test_an_fmu_model_solves_to_the_optimum_of_the_same_equations_inline(tmp_pat
     from impactc.solve.solver import Solver
     fmu = make_fmu(tmp_path)
     declarations = "differential_states: [{name: theta}, {name: omega}]\ncontrols: [{name: v}]\n"
-    models = {"fmu": f"equations: {{external: {{type: fmu, file_name: {fmu.name}}}}}\n",
+    models = {"fmu": f"equations: {{external: {{type: fmu, file_name: {fmu.name}, "
+                     "native: true}}\n",
               "inline": "equations: {inline: {ode: {theta: omega, omega: -12.5*omega + 230*v}}}\n"}
     objectives = {}
     for kind, equations in models.items():

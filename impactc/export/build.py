@@ -9,12 +9,16 @@ never written into.
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import json
 import os
 import re
 import shutil
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -60,24 +64,11 @@ def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True
     no hello world), as the compiled cache needs it."""
     backend, note = backend_for(nlp)  # refuse before anything is written
     output = output.resolve()
-    owned = claim(output, Path(nlp.problem.file), allow_existing)
-    try:
-        output.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
-    except OSError as err:
-        raise EnvironmentProblem(f"cannot write the output folder {output}: "
-                                 f"{err.strerror or err}") from None
-    try:
-        report = _build_into(nlp, backend, staging, source_name, compile_and_run, smoke,
-                             library_only)
-        report.note = note
-        try:
-            install(staging, output, owned)
-        except OSError as err:
-            raise EnvironmentProblem(f"cannot write into {output}: {err.strerror or err}") \
-                from None
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+    with folder_lock(output):  # two builds into one folder: one after the other
+        owned = claim(output, Path(nlp.problem.file), allow_existing)
+        report = _build_staged(nlp, backend, output, owned, source_name, compile_and_run,
+                               smoke, library_only)
+    report.note = note
     report.directory = output
     if report.not_solved:
         tail = "\n  ".join(report.not_solved.strip().splitlines()[-4:])
@@ -87,6 +78,58 @@ def build(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = True
 
 
 MANIFEST = "manifest.json"
+STAGING = ".impactc-staging-"  # a build's own folder while it works, removed after it
+
+
+@contextmanager
+def folder_lock(output: Path) -> Iterator[None]:
+    """A lock on an output folder, held by a file in the temporary folder (never in the
+    user's): processes that build into one folder at once take turns."""
+    key = hashlib.sha256(str(output).encode()).hexdigest()[:20]
+    path = Path(tempfile.gettempdir()) / f"impactc-build-{key}.lock"
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _build_staged(nlp: Nlp, backend: Backend, output: Path, owned: set[str], source_name: str,
+                  compile_and_run: bool, smoke: bool, library_only: bool) -> BuildReport:
+    """The build in a staging folder on the output's own file system (inside the output
+    when it exists, so that a mount point such as a Docker volume works; beside it else),
+    installed when all of it succeeded; a full disk is named as such."""
+    try:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        base = output if output.is_dir() else output.parent
+        staging = Path(tempfile.mkdtemp(prefix=STAGING, dir=base))
+    except OSError as err:
+        raise EnvironmentProblem(f"cannot write the output folder {output}: "
+                                 f"{err.strerror or err}") from None
+    try:
+        report = _build_into(nlp, backend, staging, source_name, compile_and_run, smoke,
+                             library_only)
+        install(staging, output, owned)
+    except OSError as err:
+        raise EnvironmentProblem(f"cannot write into {output}: {err.strerror or err}") \
+            from None
+    except (BuildError, RuntimeError):
+        if disk_full(base):
+            raise EnvironmentProblem(f"the disk holding {output} is full") from None
+        raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return report
+
+
+def disk_full(folder: Path) -> bool:
+    """Less than a megabyte left where folder is (a compiler or CasADi that failed for
+    it says so in its own words only)."""
+    try:
+        return shutil.disk_usage(folder).free < 1_000_000
+    except OSError:
+        return False
 RUNTIME = Path(__file__).resolve().parent / "runtime"
 
 
@@ -131,6 +174,8 @@ def claim(output: Path, problem_file: Path, allow_existing: bool) -> set[str]:
                          "writes there (choose another folder with -o)")
     if output.exists() and not output.is_dir():
         raise UsageError(f"the output {output} is a file, not a folder")
+    for stale in output.glob(f"{STAGING}*") if output.is_dir() else ():  # a killed build's
+        shutil.rmtree(stale, ignore_errors=True)
     if not output.exists() or not any(output.iterdir()):
         return set()
     owned = owned_files(output)
@@ -146,7 +191,7 @@ def install(staging: Path, output: Path, owned: set[str]) -> None:
     that impactc did not write is never overwritten or removed."""
     new = sorted(p.name for p in staging.iterdir())
     output.mkdir(parents=True, exist_ok=True)
-    present = set(os.listdir(output))
+    present = {n for n in os.listdir(output) if not n.startswith(STAGING)}
     clashes = sorted((set(new) & present) - owned)
     if clashes:
         raise UsageError(f"{output} already holds files that impactc did not write: "

@@ -55,11 +55,24 @@ def fingerprint(problem: Problem, compiled: bool) -> str:
     return digest.hexdigest()
 
 
+# characters make cannot hold in a file name of a rule, whatever the escaping
+UNMAKEABLE = ("\n", "\r", "\t", ";", "=", "\\")
+
+
+def unmakeable(names: tuple[str, ...]) -> list[str]:
+    """The names a make rule cannot name."""
+    return [n for n in names if any(c in n for c in UNMAKEABLE)]
+
+
 def depfile_text(target: str, inputs: tuple[str, ...]) -> str:
     """A make rule in gcc's -MD -MP form: the target on its inputs, and an empty rule per
-    input, so that a deleted input does not stop make."""
-    def escape(name: str) -> str:
-        return name.replace("$", "$$").replace(" ", "\\ ").replace("#", "\\#")
-    lines = [f"{escape(target)}: {' '.join(escape(i) for i in inputs)}", ""]
-    lines += [f"{escape(i)}:" for i in inputs] + [""]
+    input, so that a deleted input does not stop make. Spaces, '#', ':' are escaped, '$'
+    doubled, and '%' escaped where a name is a target (a pattern there); the names make
+    cannot hold (unmakeable) are the caller's to refuse."""
+    def escape(name: str, is_target: bool = False) -> str:
+        text = name.replace("$", "$$").replace(" ", "\\ ").replace("#", "\\#") \
+            .replace(":", "\\:")
+        return text.replace("%", "\\%") if is_target else text
+    lines = [f"{escape(target, True)}: {' '.join(escape(i) for i in inputs)}", ""]
+    lines += [f"{escape(i, True)}:" for i in inputs] + [""]
     return "\n".join(lines)

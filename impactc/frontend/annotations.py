@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 from impactc import __version__
 from impactc.frontend.checking import CheckResult
@@ -34,6 +35,18 @@ def _escape_property(text: str) -> str:
     return _escape_data(text).replace(":", "%3A").replace(",", "%2C")
 
 
+def artifact_uri(file: str) -> str:
+    """A SARIF artifact's location: a percent-encoded URI relative to the working folder
+    where the file is inside it (the repository's root in CI), else a file:// URI."""
+    path = Path(file)
+    try:
+        relative = path.resolve().relative_to(Path.cwd().resolve()) if path.is_absolute() \
+            else path
+    except ValueError:
+        return path.resolve().as_uri()
+    return quote(relative.as_posix(), safe="/")
+
+
 def github(results: list[CheckResult]) -> str:
     lines = []
     for result in results:
@@ -41,8 +54,8 @@ def github(results: list[CheckResult]) -> str:
             p = d.position
             lines.append(f"::{d.severity} file={_escape_property(p.file)},line={p.line},"
                          f"col={p.col},title=impactc check::{_escape_data(d.message)}")
-        if result.ok:
-            lines.append(result.summary_line())
+        if result.ok:  # a file's name can hold a newline: never a line of its own
+            lines.append(_escape_data(result.summary_line()))
     return "\n".join(lines)
 
 
@@ -55,7 +68,7 @@ def sarif(results: list[CheckResult]) -> dict[str, Any]:
                 "ruleId": RULES[d.severity], "level": d.severity,
                 "message": {"text": d.message},
                 "locations": [{"physicalLocation": {
-                    "artifactLocation": {"uri": Path(p.file).as_posix()},
+                    "artifactLocation": {"uri": artifact_uri(p.file)},
                     "region": {"startLine": p.line, "startColumn": p.col}}}]})
     rules = [{"id": rule, "name": "InputError" if severity == "error" else "InputWarning",
               "shortDescription": {"text": f"a problem file's {severity}"},

@@ -7,6 +7,7 @@ from typing import Any
 
 from impactc.diagnostics import Diagnostic
 from impactc.errors import ProblemError
+from impactc.frontend.native import NEVER, POLICY
 from impactc.frontend.problem import Problem
 from impactc.frontend.semantics import build_problem
 from impactc.frontend.source import load_source
@@ -38,10 +39,14 @@ class CheckResult:
 
 
 def check_one(path: str) -> CheckResult:
+    """One file checked; native code in its model is never run (native.py)."""
     result = CheckResult(path)
+    token = POLICY.set(NEVER)
     try:
         result.problem = build_problem(validate(load_source(path)))
         result.diagnostics.extend(result.problem.warnings)
     except ProblemError as err:
         result.diagnostics.extend(err.diagnostics)
+    finally:
+        POLICY.reset(token)
     return result

@@ -1,4 +1,8 @@
-"""Model equations from files: a serialized CasADi Function or an FMU (through DaeBuilder)."""
+"""Model equations from files: a serialized CasADi Function or an FMU (through DaeBuilder).
+
+Native code (an FMU's binary, an External in a serialized Function) is loaded, and so run,
+only with the user's consent (native.py); without it the model is built from what can be read
+as data, its equations stand-ins that check validates around and nothing transcribes."""
 
 from __future__ import annotations
 
@@ -10,6 +14,7 @@ from typing import Any
 import casadi as ca
 
 from impactc.errors import Collector
+from impactc.frontend.native import NEVER, POLICY, consented, fmu_variables, native_code
 from impactc.frontend.problem import Model, Variable
 
 INPUTS = ("x", "u", "z", "p")
@@ -38,21 +43,44 @@ def load_external(external: dict, directory: Path) -> tuple[Any, dict[str, list[
 
 
 def symbolic_type(external: dict | None, directory: Path) -> Any:
-    """SX where the equations can be expanded, MX for an FMU or an MX-only Function."""
+    """SX where the equations can be expanded, MX for an FMU, native code or an MX-only
+    Function (found without loading native code)."""
     if not external:
         return ca.SX
     if external["type"] == "fmu":
         return ca.MX
     try:
+        if native_code(external["type"], (directory / external["file_name"]).resolve()):
+            return ca.MX
         function, _ = load_external(external, directory)
-    except RuntimeError:
+    except (OSError, RuntimeError):
         return ca.SX
     return ca.SX if function.is_a("SXFunction") else ca.MX
+
+
+def _native(external: dict, where: Any, errors: Collector) -> str | None:
+    """What native code the model file holds ('' if none); None where it is unreadable (an
+    error then says why)."""
+    path = (where.directory / external["file_name"]).resolve()
+    try:
+        return native_code(external["type"], path) if path.is_file() else ""
+    except OSError as err:
+        errors.error(where.pos("equations", "external", "file_name"),
+                     f"cannot read the model equations: {err.strerror or err}")
+        return None
 
 
 def build_external(external: dict, where: Any, common: dict, parameters: Mapping[str, Any],
                    outputs: tuple, errors: Collector) -> Any:
     path = ("equations", "external", "file_name")
+    native = _native(external, where, errors)
+    if native is None:
+        return None
+    if native and not consented(external):
+        return _unloaded(external, where, common, outputs, native, errors)
+    if native:
+        errors.warning(where.pos(*path), f"running native code: {native} (asked for with "
+                       "native: true or --native)")
     try:
         function, fmu_names = load_external(external, where.directory)
     except RuntimeError as err:
@@ -102,7 +130,41 @@ def build_external(external: dict, where: Any, common: dict, parameters: Mapping
                  external=external["type"], external_file=external["file_name"], **common)
 
 
-def _check_fmu_names(names: dict[str, list[str]], common: dict, outputs: tuple) -> str:
+def _unloaded(external: dict, where: Any, common: dict, outputs: tuple, native: str,
+              errors: Collector) -> Any:
+    """The model around native code that may not run: from what reads as data (an FMU's
+    modelDescription.xml), with stand-in equations; in a solve, an error saying how to ask."""
+    path = ("equations", "external", "file_name")
+    if POLICY.get() != NEVER:
+        errors.error(where.pos(*path), f"the model's equations are native code ({native}): "
+                     "impactc runs it only when asked, with 'native: true' in the model's "
+                     "equations.external or --native on the command line")
+        return None
+    if external["type"] == "fmu":
+        try:
+            found = fmu_variables((where.directory / external["file_name"]).resolve())
+        except ValueError as err:
+            errors.error(where.pos(*path), f"cannot read the FMU: {err}")
+            return None
+        problem = _check_fmu_names({"x": found.x, "u": found.u, "p": found.p, "y": found.y},
+                                   common, outputs)
+        if problem:
+            errors.error(where.pos(*path), problem)
+            return None
+        outputs = outputs or tuple(Variable(name) for name in found.y)
+    errors.warning(where.pos(*path), f"the model's equations are native code ({native}): "
+                   "check does not run them (solve, build and simulate do, with 'native: "
+                   "true' in equations.external or --native)")
+    symbolic = common["symbolic"]
+    stand_in = {"ode": symbolic.zeros(len(common["states"])),
+                "alg": symbolic.zeros(len(common["algebraic"]))}
+    return Model(outputs=tuple(outputs), ode=stand_in["ode"], alg=stand_in["alg"],
+                 output_exprs={v.name: symbolic.zeros(1) for v in outputs},
+                 external=external["type"], external_file=external["file_name"],
+                 unloaded=native, **common)
+
+
+def _check_fmu_names(names: Mapping[str, Any], common: dict, outputs: tuple) -> str:
     declared = {"x": [v.name for v in common["states"]], "u": [v.name for v in common["controls"]],
                 "p": [p.name for p in common["parameters"]]}
     for key, label in (("x", "differential_states"), ("u", "controls"), ("p", "parameters")):

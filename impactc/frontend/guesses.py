@@ -18,7 +18,7 @@ from impactc.diagnostics import did_you_mean
 from impactc.errors import Collector
 from impactc.frontend.expressions import ExprError, parse_expression
 from impactc.frontend.problem import Guess, Horizon, Model, Parameter, nominal_horizon
-from impactc.frontend.source import Source
+from impactc.frontend.source import Source, read_bounded
 
 GUESS_FILE_LIMIT = 4 * 1024 * 1024
 JSON_KEYS = (("x_opt", "states"), ("u_opt", "controls"), ("z_opt", "algebraic"))
@@ -160,17 +160,19 @@ def _from_file(src: Source, name: str, model: Model, points: dict[str, int],
 
 
 def _read_json(path: Path, name: str, position: Any, errors: Collector) -> dict | None:
-    if not path.is_file():
+    if not path.exists():
         errors.error(position, f"the guess file '{name}' does not exist (relative to the "
                      "problem file)")
         return None
-    if path.stat().st_size > GUESS_FILE_LIMIT:
-        errors.error(position, f"the guess file '{name}' is larger than 4 MB")
+    try:  # a regular file, read no further than the limit (/proc files say they are empty)
+        text = read_bounded(path, GUESS_FILE_LIMIT)
+    except ValueError as err:
+        errors.error(position, f"the guess file '{name}': {err}")
         return None
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, ValueError):
-        errors.error(position, f"the guess file '{name}' is not JSON")
+        data = json.loads(text)
+    except (UnicodeDecodeError, ValueError, RecursionError):
+        errors.error(position, f"the guess file '{name}' is not JSON (or nests too deeply)")
         return None
     if not isinstance(data, dict):
         errors.error(position, f"the guess file '{name}' is not what `impactc solve --json` "
@@ -183,7 +185,10 @@ def _numbers(values: Any) -> np.ndarray | None:
     if not isinstance(values, list) or not values or \
             not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
         return None
-    array = np.array(values, dtype=float)
+    try:  # an integer of 400 digits is no double
+        array = np.array(values, dtype=float)
+    except OverflowError:
+        return None
     return array if np.all(np.isfinite(array)) else None
 
 

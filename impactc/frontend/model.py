@@ -10,6 +10,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 from impactc.diagnostics import did_you_mean
 from impactc.errors import Collector
@@ -78,7 +79,10 @@ def build_constants(data: dict, where: ModelSource, errors: Collector) -> dict[s
             errors.error(where.pos("constants", "inline", name),
                          f"constant '{name}' must be a number or an expression of constants")
             continue
-        constants[name] = value
+        if not np.all(np.isfinite(np.array(value))):
+            errors.error(where.pos("constants", "inline", name), f"constant '{name}' must be "
+                         "finite (a number beyond 1.8e308 is infinite in double precision)")
+        constants[name] = value  # known, so that its uses are not reported again
     return constants
 
 

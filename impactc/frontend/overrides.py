@@ -11,12 +11,9 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-import jsonschema
-
 from impactc.diagnostics import did_you_mean
 from impactc.errors import UsageError
 from impactc.frontend.problem import U_PREV
-from impactc.frontend.schema import schema
 from impactc.frontend.source import Source
 from impactc.frontend.validation import ValidatedInput
 
@@ -89,20 +86,13 @@ def apply_to_source(source: Source, o: Overrides) -> Source:
 
 
 def _check_known_options(solver: Any, options: dict[str, Any]) -> None:
-    """Where the schema knows a solver's options, a misspelt --option is a usage error (the
-    file's position would point at the wrong place)."""
-    known = schema()["$defs"].get(f"{solver}_options", {}).get("properties")
-    if not known:
-        return  # CasADi's solvers: their options are CasADi's, checked when it builds them
+    """A misspelt or ill-typed --option is a usage error (the file's position would point at
+    the wrong place)."""
+    from impactc.frontend.solver_options import problems
     for name, value in options.items():
-        if name not in known:
-            raise UsageError(f"--option {name}: {solver} has no option '{name}'"
-                             f"{did_you_mean(name, list(known))}; options: {', '.join(known)}")
-        error = jsonschema.exceptions.best_match(
-            jsonschema.Draft202012Validator(known[name]).iter_errors(value))
-        if error is not None:
-            raise UsageError(f"--option {name}={json.dumps(value)}: {error.message}; "
-                             f"{known[name]['description']}")
+        found = problems(str(solver), {name: value})
+        if found:
+            raise UsageError(f"--option {name}={json.dumps(value)}: {found[0]}")
 
 
 def apply_parameters(validated: ValidatedInput, values: dict[str, Any]) -> ValidatedInput:

@@ -53,6 +53,9 @@ class Model:
     external_file: str = ""
     symbolic: Any = field(default=ca.SX)
     discrete: bool = False  # ode is the state one interval dt later
+    # native code that check did not load (what it is): the equations are stand-ins then,
+    # and nothing may be transcribed from them
+    unloaded: str = ""
 
     @property
     def nx(self) -> int:

@@ -17,7 +17,7 @@ import numpy as np
 
 from impactc.diagnostics import did_you_mean
 from impactc.errors import Collector, UsageError
-from impactc.frontend import limits
+from impactc.frontend import limits, solver_options
 from impactc.frontend.expressions import (
     PREVIOUS,
     ExprError,
@@ -271,6 +271,10 @@ def _horizon(src: Source, data: dict, parameters: tuple[Parameter, ...],
              errors: Collector) -> Horizon:
     spec = (data.get("horizon") or {"T": 1.0})["T"]
     if not isinstance(spec, dict):
+        if not (math.isfinite(float(spec)) and float(spec) > 0):
+            errors.error(src.pos(("horizon", "T")), f"the horizon T must be a finite positive "
+                         f"number, not {spec}")
+            return Horizon("fixed", value=1.0)
         return Horizon("fixed", value=float(spec))
     if "parameter" in spec:
         name = spec["parameter"]
@@ -284,6 +288,10 @@ def _horizon(src: Source, data: dict, parameters: tuple[Parameter, ...],
         return Horizon("parameter", parameter=name)
     horizon = Horizon("free", guess=float(spec["guess"]), min=float(spec.get("min", 0.0)),
                       max=float(spec.get("max", math.inf)))
+    for key in ("guess", "min"):
+        if not math.isfinite(getattr(horizon, key)):
+            errors.error(src.pos(("horizon", "T", key)), f"the horizon's {key} must be finite")
+            return Horizon("free", guess=1.0, min=0.0, max=math.inf)
     if not horizon.min <= horizon.guess <= horizon.max:
         errors.error(src.pos(("horizon", "T", "guess")),
                      f"the guess {horizon.guess} is outside [min, max] = "
@@ -548,6 +556,13 @@ def _check_method_limits(src: Source, spec: dict, errors: Collector) -> None:
         if limits.over(value, limit):
             errors.error(src.pos(("method", key)), f"{key} = {value:,d} is above impactc's limit "
                          f"of {limit:,d} ({limits.LIFT})")
+            return
+    points = limits.integration_points(spec)
+    if limits.over(points, limits.MAX_POINTS):
+        errors.error(src.pos(("method", "N")), f"N, steps and the integrator make {points:,d} "
+                     f"points where the model is evaluated; impactc's limit is "
+                     f"{limits.MAX_POINTS:,d}, beyond which the transcription takes minutes "
+                     f"and gigabytes ({limits.LIFT})")
 
 
 def _solver(src: Source, data: dict, errors: Collector) -> SolverConfig:
@@ -568,8 +583,12 @@ def _solver(src: Source, data: dict, errors: Collector) -> SolverConfig:
                      f"{did_you_mean(qpsol, QPSOLS)}; known: {', '.join(QPSOLS)}")
     if name == "sqpmethod" and not qpsol:
         qpsol = DEFAULT_QPSOL
-    return SolverConfig(name, qpsol, dict(spec.get("options", {})),
-                        dict(spec.get("qpsol_options", {})), src.pos(("solver", "name")))
+    options, qpsol_options = dict(spec.get("options", {})), dict(spec.get("qpsol_options", {}))
+    where = ("solver", "options") if "options" in spec else ("solver", "name")
+    for problem in solver_options.problems(name, options, qpsol if qpsol in QPSOLS else "",
+                                           qpsol_options):
+        errors.error(src.pos(where), problem)
+    return SolverConfig(name, qpsol, options, qpsol_options, src.pos(("solver", "name")))
 
 
 def _with_x_current(problem: Problem) -> Problem:

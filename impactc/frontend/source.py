@@ -99,25 +99,39 @@ def load_source(path: str | Path, display_name: str | None = None) -> Source:
 def _read(path: Path, name: str) -> str:
     """The file's text: a regular file under the size limit (a FIFO or /dev/zero would hang
     or fill the memory); an error names the file, never quotes it."""
-    def refuse(message: str) -> ProblemError:
-        return ProblemError([Diagnostic(Position(name, 1, 1), message)])
+    limit = limits.MAX_FILE_BYTES if not limits.lifted() else None
+    try:
+        return read_bounded(path, limit)
+    except ValueError as err:
+        raise ProblemError([Diagnostic(Position(name, 1, 1), str(err))]) from None
+
+
+def read_bounded(path: Path, limit: int | None) -> str:
+    """A regular file's UTF-8 text, read no further than limit bytes (a file of /proc says it
+    is empty and is not; a FIFO blocks; /dev/zero never ends). ValueError says what it is
+    not, never what it holds."""
     try:
         info = path.stat()
     except OSError as err:
-        raise refuse(f"cannot read file: {err.strerror or err}") from None
+        raise ValueError(f"cannot read file: {err.strerror or err}") from None
     if not stat.S_ISREG(info.st_mode):
-        raise refuse("not a regular file (impactc reads problem and model files only)")
-    if limits.over(info.st_size, limits.MAX_FILE_BYTES):
-        raise refuse(f"the file is {info.st_size:,d} bytes; the most impactc reads is "
-                     f"{limits.MAX_FILE_BYTES:,d} ({limits.LIFT})")
+        raise ValueError("not a regular file (impactc reads problem, model and guess files "
+                         "only)")
+    if limit is not None and info.st_size > limit:
+        raise ValueError(f"the file is {info.st_size:,d} bytes; the most impactc reads is "
+                         f"{limit:,d} ({limits.LIFT})")
     try:
         with path.open("rb") as handle:
-            data = handle.read(limits.MAX_FILE_BYTES + 1 if not limits.lifted() else -1)
-        return data.decode("utf-8")
+            data = handle.read(limit + 1 if limit is not None else -1)
     except OSError as err:
-        raise refuse(f"cannot read file: {err.strerror or err}") from None
+        raise ValueError(f"cannot read file: {err.strerror or err}") from None
+    if limit is not None and len(data) > limit:
+        raise ValueError(f"the file is more than {limit:,d} bytes, the most impactc reads "
+                         f"({limits.LIFT})")
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError:
-        raise refuse("the file is not UTF-8 text") from None
+        raise ValueError("the file is not UTF-8 text") from None
 
 
 def _refuse_aliases(text: str, name: str) -> None:
@@ -142,6 +156,9 @@ def load_text(text: str, name: str) -> Source:
     _refuse_aliases(text, name)
     try:
         root = yaml.compose(text, Loader=_CoreLoader)
+    except RecursionError:  # the composer recurses per level: 500 brackets deep is enough
+        raise ProblemError([Diagnostic(Position(name, 1, 1), "the YAML nests too deeply "
+                                       "(more levels than any problem file needs)")]) from None
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)

@@ -121,7 +121,14 @@ class Solver:
         self._bounds = functions["bounds"].expand() if expand else functions["bounds"]
         self._trajectories = functions["trajectories"]
         self._objective = functions["nlp"]
-        self._backend = self._make_backend(info.backend, expand)
+        try:
+            self._backend = self._make_backend(info.backend, expand)
+        except RuntimeError as err:  # CasADi refused to build it: say why, where
+            position = self.config.position or Position(nlp.problem.file, 1, 1)
+            lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+            raise ProblemError([Diagnostic(position, f"{self.config.name} cannot be built "
+                                           f"for this problem: {lines[-1] if lines else err}")
+                                ]) from None
         self.check = OptimalityCheck(nlp)
 
     def _refuse_if_not_qp(self) -> None:

@@ -171,10 +171,13 @@ class OptimalityCheck:
                 upper.append(np.inf if near_hi[i] else 0.0)
                 where.append((kind, i))
         lam_w, lam_g = np.zeros(self.nlp.nw), np.zeros(self.nlp.ng)
-        if not columns or not np.all(np.isfinite(grad)):
+        A = np.array(columns).T if columns else np.zeros((self.nlp.nw, 0))
+        if not columns or not np.all(np.isfinite(grad)) or not np.all(np.isfinite(A)):
+            return lam_w, lam_g  # nothing to estimate from (a point where f or g is NaN)
+        try:
+            solution = lsq_linear(A, -grad, bounds=(lower, upper), method="bvls")
+        except (np.linalg.LinAlgError, ValueError):
             return lam_w, lam_g
-        A = np.array(columns).T
-        solution = lsq_linear(A, -grad, bounds=(lower, upper), method="bvls")
         for (kind, i), value in zip(where, solution.x, strict=True):
             (lam_w if kind == "w" else lam_g)[i] = value
         return lam_w, lam_g

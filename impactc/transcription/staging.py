@@ -16,6 +16,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from impactc.diagnostics import Diagnostic, Position
+from impactc.errors import ProblemError
 from impactc.frontend.problem import U_PREV, Constraint, Method, Problem
 from impactc.transcription import integrators
 from impactc.transcription.stageform import Block, StageClass, StageOcp
@@ -583,6 +585,10 @@ def _stage_guess(problem: Problem, c: StageClass, k: int, X: np.ndarray, U: np.n
 
 def stage_form(problem: Problem, method: Method) -> StageOcp:
     """The problem in stage form, by the method's interval."""
+    if problem.model.unloaded:  # check's stand-in equations: nothing to transcribe
+        raise ProblemError([Diagnostic(Position(problem.file, 1, 1), "the model's equations "
+                                       f"are native code ({problem.model.unloaded}), which "
+                                       "check does not run: nothing to transcribe")])
     N = method.N
     stage = make_stage(problem)
     playout = parameter_layout(problem, N)
