@@ -89,21 +89,20 @@ def test_depfiles_list_every_input_as_given(tmp_path: Path) -> None:
 @pytest.mark.c
 def test_an_unchanged_build_is_up_to_date(tmp_path: Path) -> None:
     root = project(tmp_path)
-    first = run_cli("build", "problems/motor.yaml", "-o", "out/motor", cwd=root)
+    args = ("build", "problems/motor.yaml", "-o", "out/motor", "--solver", "impactc_sqp")
+    first = run_cli(*args, cwd=root)
     assert first.returncode == 0, first.stderr
     before = (root / "out" / "motor" / "manifest.json").stat().st_mtime_ns
     time.sleep(0.01)
-    again = run_cli("build", "problems/motor.yaml", "-o", "out/motor", cwd=root)
+    again = run_cli(*args, cwd=root)
     assert again.returncode == 0 and "is up to date" in again.stdout
     assert (root / "out" / "motor" / "manifest.json").stat().st_mtime_ns > before  # touched
-    forced = run_cli("build", "problems/motor.yaml", "-o", "out/motor", "--force", cwd=root)
+    forced = run_cli(*args, "--force", cwd=root)
     assert forced.returncode == 0 and "built " in forced.stdout
-    other = run_cli("build", "problems/motor.yaml", "-o", "out/motor", "--set", "R=0.5",
-                    cwd=root)
+    other = run_cli(*args, "--set", "R=0.5", cwd=root)
     assert "built " in other.stdout, "an override is an input"
     (root / "out" / "motor" / "libmotor.a").unlink()
-    missing = run_cli("build", "problems/motor.yaml", "-o", "out/motor", "--set", "R=0.5",
-                      cwd=root)
+    missing = run_cli(*args, "--set", "R=0.5", cwd=root)
     assert "built " in missing.stdout, "a folder missing a file it should hold is rebuilt"
 
 
@@ -151,7 +150,9 @@ def test_the_ci_makefile_rebuilds_exactly_what_changed(tmp_path: Path) -> None:
     impactc = f"{sys.executable} -m impactc"
 
     def make(*targets: str) -> str:
-        result = subprocess.run(["make", "-j2", f"IMPACTC={impactc}", *targets], cwd=root,
+        # impactc_sqp's exports compile in seconds (the files' sqpmethod ones in tens)
+        result = subprocess.run(["make", "-j2", f"IMPACTC={impactc}",
+                                 "IMPACTC_FLAGS=--solver impactc_sqp", *targets], cwd=root,
                                 capture_output=True, text=True, timeout=1800,
                                 env={**os.environ, "MAKEFLAGS": ""})
         assert result.returncode == 0, result.stdout + result.stderr

@@ -7,9 +7,11 @@
 #   make check                    check only, as CI annotations: make check FORMAT=github
 #   make run                      the hello world of every controller
 #
-# PROBLEMS, BUILD and IMPACTC can be set on the command line.
+# PROBLEMS, BUILD, IMPACTC and IMPACTC_FLAGS (flags of every build, such as --solver
+# impactc_sqp or --native) can be set on the command line.
 
 IMPACTC  ?= impactc
+IMPACTC_FLAGS ?=
 PROBLEMS ?= $(wildcard problems/*.yaml)
 BUILD    ?= build
 FORMAT   ?= text
@@ -24,7 +26,7 @@ check:
 
 # the folder's manifest stands for the folder: impactc writes it last
 $(BUILD)/%/manifest.json: problems/%.yaml
-	$(IMPACTC) build $< -o $(BUILD)/$* --depfile $(BUILD)/$*.d
+	$(IMPACTC) build $(IMPACTC_FLAGS) $< -o $(BUILD)/$* --depfile $(BUILD)/$*.d
 
 run: $(TARGETS)
 	for name in $(NAMES); do ./$(BUILD)/$$name/hello_world_$$name || exit 1; done

@@ -66,28 +66,24 @@ IC_STATIC void ic_gemm_tn(int m, int n, int k, double alpha, const double* A, in
   }
 }
 
-IC_STATIC void ic_copy(int n, const double* x, double* y) {
+IC_INLINE void ic_copy(int n, const double* x, double* y) {
   int i;
   for (i = 0; i < n; ++i) y[i] = x[i];
 }
 
-IC_STATIC void ic_scale(int n, double factor, double* y) {
+IC_INLINE void ic_scale(int n, double factor, double* y) {
   int i;
   for (i = 0; i < n; ++i) y[i] *= factor;
 }
 
-IC_STATIC void ic_fill(int n, double value, double* y) {
+IC_INLINE void ic_fill(int n, double value, double* y) {
   int i;
   for (i = 0; i < n; ++i) y[i] = value;
 }
 
 /* B (m x n, ldb) = A (m x n, lda) */
-IC_STATIC void ic_copy_mat(int m, int n, const double* A, int lda, double* B, int ldb) {
-  int i, j;
-  for (j = 0; j < n; ++j) for (i = 0; i < m; ++i) B[i + j * ldb] = A[i + j * lda];
-}
 
-IC_STATIC double ic_norm_inf(int n, const double* x) {
+IC_INLINE double ic_norm_inf(int n, const double* x) {
   int i;
   double s = 0.0;
   for (i = 0; i < n; ++i) {
@@ -97,7 +93,7 @@ IC_STATIC double ic_norm_inf(int n, const double* x) {
   return s;
 }
 
-IC_STATIC double ic_dot(int n, const double* x, const double* y) {
+IC_INLINE double ic_dot(int n, const double* x, const double* y) {
   int i;
   double s = 0.0;
   for (i = 0; i < n; ++i) s += x[i] * y[i];

@@ -10,15 +10,21 @@
 
 #include <math.h>
 
+/* The runtime's functions are static: internal to the controller's translation unit. Not
+ * inline, which would have the compiler consider inlining all of them everywhere (twice the
+ * compile time, for a few percent of speed); IC_INLINE marks the small ones a hot loop calls,
+ * IC_API the entry points a program may use only some of (inline spares it the warnings
+ * about the others). */
 #ifndef IC_STATIC
-/* inline spares the warnings about the functions a given problem does not call */
-#define IC_STATIC static inline
+#define IC_STATIC static
 #endif
+#define IC_INLINE static inline
+#define IC_API static inline
 
 /* NaN-sticky maximum and minimum, inlined (libm's fmax is a call, and drops a NaN: a NaN
  * residual must fail its test against a tolerance) */
-IC_STATIC double ic_max(double a, double b) { return a > b || a != a ? a : b; }
-IC_STATIC double ic_min(double a, double b) { return a < b || a != a ? a : b; }
+IC_INLINE double ic_max(double a, double b) { return a > b || a != a ? a : b; }
+IC_INLINE double ic_min(double a, double b) { return a < b || a != a ? a : b; }
 
 #define IC_RANK_TOL 1e-11
 #define IC_CONSISTENCY_TOL 1e-8

@@ -29,7 +29,7 @@
 
 IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp);
 
-IC_STATIC int ic_all_finite(int n, const double* v) {
+IC_INLINE int ic_all_finite(int n, const double* v) {
   int i;
   for (i = 0; i < n; ++i) if (!(v[i] - v[i] == 0.0)) return 0;
   return 1;
@@ -50,7 +50,7 @@ IC_STATIC void ic_sqp_project(ic_sqp* sqp) {
   }
 }
 
-IC_STATIC int ic_sqp_load(ic_sqp* sqp, const double* p) {
+IC_API int ic_sqp_load(ic_sqp* sqp, const double* p) {
   int k;
   const ic_ocp* o = &sqp->ocp;
   for (k = 0; k <= sqp->N; ++k) {
@@ -124,12 +124,12 @@ IC_STATIC void ic_sqp_qp_vectors(ic_sqp* sqp) {
 }
 
 /* a nonnegative distance to a bound, 0 within the bound's rounding */
-IC_STATIC double ic_gap(double distance, double bound) {
+IC_INLINE double ic_gap(double distance, double bound) {
   return distance > 4e-16 * (1.0 + fabs(bound)) ? distance : 0.0;
 }
 
 /* the violation of a value against its bounds */
-IC_STATIC double ic_violation(double v, double lo, double hi) {
+IC_INLINE double ic_violation(double v, double lo, double hi) {
   return v < lo ? lo - v : (v > hi ? v - hi : 0.0);
 }
 
@@ -216,7 +216,7 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
   sqp->stats.complementarity = comp / sf / s_d;
 }
 
-IC_STATIC int ic_sqp_converged(const ic_sqp* sqp) {
+IC_API int ic_sqp_converged(const ic_sqp* sqp) {
   const ic_sqp_stats* st = &sqp->stats;
   return st->primal <= sqp->options.tol_feasibility &&
          st->dual <= sqp->options.tol_stationarity &&
@@ -738,7 +738,7 @@ IC_STATIC int ic_sqp_line_search(ic_sqp* sqp) {
   return status;
 }
 
-IC_STATIC void ic_sqp_keep_good(ic_sqp* sqp) {
+IC_API void ic_sqp_keep_good(ic_sqp* sqp) {
   int k;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
@@ -753,7 +753,7 @@ IC_STATIC void ic_sqp_keep_good(ic_sqp* sqp) {
 
 /* After a failure: back to the last good solution (the caller falls back to its guess when
  * there is none). Returns 1 if there was one. */
-IC_STATIC int ic_sqp_recover(ic_sqp* sqp) {
+IC_API int ic_sqp_recover(ic_sqp* sqp) {
   int k;
   if (!sqp->have_good) return 0;
   for (k = 0; k <= sqp->N; ++k) {
@@ -769,7 +769,7 @@ IC_STATIC int ic_sqp_recover(ic_sqp* sqp) {
 
 /* The iterate and multipliers shifted by one stage (a hot start of a closed loop whose sample
  * time is one interval); the last stage keeps its values. */
-IC_STATIC void ic_sqp_shift(ic_sqp* sqp) {
+IC_API void ic_sqp_shift(ic_sqp* sqp) {
   int k;
   for (k = 0; k < sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
@@ -783,7 +783,7 @@ IC_STATIC void ic_sqp_shift(ic_sqp* sqp) {
   }
 }
 
-IC_STATIC void ic_sqp_reset_multipliers(ic_sqp* sqp) {
+IC_API void ic_sqp_reset_multipliers(ic_sqp* sqp) {
   int k, c;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
@@ -1123,7 +1123,7 @@ IC_STATIC void ic_sqp_print_iteration(const ic_sqp* sqp, int it) {
 
 /* Solve from the iterate in the stages (the caller put the start there) with parameters p;
  * the iterate ends at the last accepted point. */
-IC_STATIC int ic_sqp_solve(ic_sqp* sqp, const double* p) {
+IC_API int ic_sqp_solve(ic_sqp* sqp, const double* p) {
   int it, status;
   double start = ic_sqp_now(sqp);
   ic_sqp_clear_stats(sqp);
@@ -1152,14 +1152,14 @@ IC_STATIC int ic_sqp_solve(ic_sqp* sqp, const double* p) {
  * stage 0's bounds, solves the QP and takes the full step: the latency is the QP alone.
  * The status is IC_SQP_RTI (one step, not a claim of convergence), or IC_SQP_SOLVED when the
  * prepared point already met the tolerances. */
-IC_STATIC int ic_sqp_prepare(ic_sqp* sqp, const double* p) {
+IC_API int ic_sqp_prepare(ic_sqp* sqp, const double* p) {
   int status;
   ic_sqp_clear_stats(sqp);
   status = ic_sqp_start(sqp, p);
   return status == IC_SQP_SOLVED ? (sqp->stats.status = status) : ic_sqp_finish(sqp, status);
 }
 
-IC_STATIC int ic_sqp_feedback(ic_sqp* sqp, const double* p) {
+IC_API int ic_sqp_feedback(ic_sqp* sqp, const double* p) {
   int status;
   ic_sqp_stage* s = &sqp->stages[0];
   const ic_ocp* o = &sqp->ocp;
@@ -1179,7 +1179,7 @@ IC_STATIC int ic_sqp_feedback(ic_sqp* sqp, const double* p) {
 
 /* ---- memory ---- */
 
-IC_STATIC int ic_sqp_setup(ic_sqp* sqp, int N, const int* nx, const int* nu, const int* ng,
+IC_API int ic_sqp_setup(ic_sqp* sqp, int N, const int* nx, const int* nu, const int* ng,
                            int nps, ic_sqp_stage* stages, ic_qp_stage* qp_stages,
                            ic_lq_stage* lq_stages, ic_arena* a) {
   int k, i;
