@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -158,13 +159,14 @@ def test_the_ci_makefile_rebuilds_exactly_what_changed(tmp_path: Path) -> None:
         assert result.returncode == 0, result.stdout + result.stderr
         return result.stdout
 
-    first = make()
-    assert first.count(" build problems/") == 3
-    assert "build problems/" not in make(), "a second make does nothing"
+    def built(output: str) -> list[str]:
+        """the problem files the make run built (its impactc build lines)"""
+        return sorted(re.findall(r" build --solver impactc_sqp (problems/\S+) -o ", output))
+
+    assert len(built(make())) == 3
+    assert built(make()) == [], "a second make does nothing"
     time.sleep(1.1)  # make compares times to the second on some file systems
     with open(root / "problems" / "models" / "cart_pendulum_model.yaml", "a") as model:
         model.write("# an edit\n")
-    rebuilt = make()
-    assert sorted(line.split()[-5] for line in rebuilt.splitlines() if " build problems/" in
-                  line) == ["problems/cart_pendulum.yaml", "problems/cart_pendulum_mpc.yaml"]
+    assert built(make()) == ["problems/cart_pendulum.yaml", "problems/cart_pendulum_mpc.yaml"]
     assert "step  0: status 0" in make("run")
