@@ -19,7 +19,7 @@ from conftest import ROOT
 
 COUNT = int(os.environ.get("IMPACTC_FUZZ_COUNT", "300"))
 # in chunks, so that both cores share them; the first chunk is fast enough for test-fast
-CHUNKS = 6
+CHUNKS = 12
 
 
 @pytest.fixture(scope="module")

@@ -220,7 +220,17 @@ def assert_same_objective(got: float, expected: float, rel: float = REL) -> None
     assert got == pytest.approx(expected, rel=rel, abs=rel), (got, expected)
 
 
-@pytest.mark.parametrize("name", examples(sorted(REFERENCES)))
+# the longest solves of each test below run in `make test`, not in `make test-fast`
+SLOW_IN_FAST = {"cart_pendulum", ("cart_pendulum", "multiple_shooting", "rk4"), ("pendulum", 40)}
+
+
+def slow_if_long(*values):
+    key = values[0] if len(values) == 1 else values
+    return pytest.param(*values, marks=[pytest.mark.slow] if key in SLOW_IN_FAST else [])
+
+
+@pytest.mark.parametrize("name", [n if not isinstance(n, str) else slow_if_long(n)
+                                  for n in examples(sorted(REFERENCES))])
 def test_file_as_written_matches_reference(name: str) -> None:
     nlp, result = solve_impactc(name)
     method = "collocation" if nlp.method.integrator == "collocation" else nlp.method.integrator
@@ -238,7 +248,8 @@ LONG = {("cart_pendulum", "single_shooting")}
 
 
 @pytest.mark.parametrize("name, method, integrator", [
-    pytest.param(n, m, i, marks=[pytest.mark.slow] if (n, m) in LONG else [])
+    pytest.param(n, m, i, marks=[pytest.mark.slow] if (n, m) in LONG or (n, m, i) in SLOW_IN_FAST
+                 else [])
     for n in ODE_PROBLEMS for m in SHOOTING for i in ("rk4", "euler")])
 def test_shooting_matches_reference(name: str, method: str, integrator: str) -> None:
     if name == "cart_pendulum" and method == "single_shooting":
@@ -371,7 +382,8 @@ def test_impactc_sqp_on_direct_collocation_reaches_the_reference(name: str) -> N
     assert_same_objective(result.objective, expected)
 
 
-@pytest.mark.parametrize("name, N", [("motor", 8), ("pendulum", 40), ("cart_pendulum_dae", 8)])
+@pytest.mark.parametrize("name, N", [slow_if_long(*case) for case in
+                                     [("motor", 8), ("pendulum", 40), ("cart_pendulum_dae", 8)]])
 def test_direct_collocation_with_finite_elements_matches_reference(name: str, N: int) -> None:
     """`steps` in direct_collocation: several collocation elements per control interval (the
     pendulum needs 40 intervals to reach its terminal state with its bounded force)."""
