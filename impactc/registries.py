@@ -22,6 +22,7 @@ class SolverInfo:
     note: str = ""
     # the solver's own statuses of success; any other is a failure, whatever the residuals
     success: tuple[str, ...] = ()
+    takes_qpsol: bool = False  # an SQP over a QP solver of QPSOLS (qpsol, qpsol_options)
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,7 @@ SOLVERS: dict[str, SolverInfo] = {
                               success=("solved",)),
     # impactc's loop of single sqpmethod steps ends when a step changes nothing
     "sqpmethod": SolverInfo("sqpmethod", "nlp", True, "nlpsol", _QUIET_SQP,
-                            success=("no_step_taken",)),
+                            success=("no_step_taken",), takes_qpsol=True),
     "ipopt": SolverInfo("ipopt", "nlp", False, "nlpsol",
                         {"print_time": False, "error_on_fail": False,
                          # bounds held exactly (ipopt relaxes them by 1e-8 relative else,
@@ -92,6 +93,12 @@ QPSOLS: dict[str, QpsolInfo] = {
 DEFAULT_QPSOL = "qrqp"
 
 
+def default_solver(method: str | None) -> str:
+    """The solver of a file that names none: impactc's own SQP, the one that is exported; it
+    needs stage states, which single shooting does not keep."""
+    return "sqpmethod" if method == "single_shooting" else "impactc_sqp"
+
+
 def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
     """Nested dictionaries merged: the user's options win, plugin sub-dicts are combined."""
     merged = dict(base)
@@ -109,7 +116,7 @@ def solver_options(config: Any, nlp: Any) -> dict[str, Any]:
     options = _merge(info.options, config.options)
     if config.name == "fatrop":
         options = _merge({"equality": list(nlp.g_equality)}, options)
-    if config.name == "sqpmethod":
+    if info.takes_qpsol:
         qp = QPSOLS[config.qpsol or DEFAULT_QPSOL]
         options = _merge({"qpsol": qp.name, **qp.sqp_options,
                           "qpsol_options": _merge(qp.options, config.qpsol_options)}, options)

@@ -22,9 +22,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import casadi as ca
+
 from impactc.errors import BuildError, EnvironmentProblem, SolverFailure, UsageError
 from impactc.export import codegen, fmu, toolchain
 from impactc.export.backends import Backend, backend_for
+from impactc.export.codegen import renamed
 from impactc.export.fingerprint import fingerprint
 from impactc.export.render import manifest, render_targets, view
 from impactc.frontend.problem import Problem
@@ -130,7 +133,6 @@ def disk_full(folder: Path) -> bool:
         return shutil.disk_usage(folder).free < 1_000_000
     except OSError:
         return False
-RUNTIME = Path(__file__).resolve().parent / "runtime"
 
 
 def up_to_date(problem: Problem, output: Path, compiled: bool) -> bool:
@@ -204,13 +206,19 @@ def install(staging: Path, output: Path, owned: set[str]) -> None:
     os.replace(staging / MANIFEST, output / MANIFEST)  # last: the folder is complete now
 
 
+def common_functions(nlp: Nlp) -> dict[str, ca.Function]:
+    """What the common API calls besides the backend's functions: the plant's simulator."""
+    return {"simulate": renamed(nlp.simulator, f"{nlp.problem.name}_cg_simulate")}
+
+
 def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
                 compile_and_run: bool, smoke: bool = True,
                 library_only: bool = False) -> BuildReport:
     start = time.perf_counter()
-    code = codegen.generate(nlp.problem.name, backend.functions(nlp), directory)
+    code = codegen.generate(nlp.problem.name, {**backend.functions(nlp), **common_functions(nlp)},
+                            directory)
     for name in backend.runtime:  # the runtime is copied as it is
-        shutil.copyfile(RUNTIME / name, directory / name)
+        shutil.copyfile(backend.runtime_folder / name, directory / name)
     view_ = view(nlp, code, source_name, backend)
     targets = [t for t in TARGETS if t == "c" or t in nlp.problem.export]
     render_targets(view_, targets, directory)

@@ -42,7 +42,7 @@ from impactc.frontend.problem import (
 )
 from impactc.frontend.source import JsonPath, ModelSource, Source
 from impactc.frontend.validation import ValidatedInput
-from impactc.registries import DEFAULT_QPSOL, DEFAULT_TARGETS, QPSOLS, SOLVERS
+from impactc.registries import DEFAULT_QPSOL, DEFAULT_TARGETS, QPSOLS, SOLVERS, default_solver
 
 BUILTINS = {"x": "the stacked differential states", "u": "the stacked controls",
             "z": "the stacked algebraic states", "t": "time", "T": "the horizon length",
@@ -566,22 +566,20 @@ def _check_method_limits(src: Source, spec: dict, errors: Collector) -> None:
 
 
 def _solver(src: Source, data: dict, errors: Collector) -> SolverConfig:
-    # no solver named: impactc's own SQP, the one that is exported (it needs stage states,
-    # which single shooting does not keep)
-    single = (data.get("method") or {}).get("type") == "single_shooting"
-    spec = data.get("solver") or {"name": "sqpmethod" if single else "impactc_sqp"}
+    spec = data.get("solver") or {"name": default_solver((data.get("method") or {}).get("type"))}
     name = spec["name"]
     if name not in SOLVERS:
         errors.error(src.pos(("solver", "name")), f"unknown solver '{name}'"
                      f"{did_you_mean(name, SOLVERS)}; known: {', '.join(SOLVERS)}")
     qpsol = spec.get("qpsol", "")
-    if qpsol and name != "sqpmethod":
+    takes_qpsol = name in SOLVERS and SOLVERS[name].takes_qpsol
+    if qpsol and not takes_qpsol:
         errors.error(src.pos(("solver", "qpsol")), f"'qpsol' only applies to sqpmethod, "
                      f"not to {name}")
     elif qpsol and qpsol not in QPSOLS:
         errors.error(src.pos(("solver", "qpsol")), f"unknown QP solver '{qpsol}'"
                      f"{did_you_mean(qpsol, QPSOLS)}; known: {', '.join(QPSOLS)}")
-    if name == "sqpmethod" and not qpsol:
+    if takes_qpsol and not qpsol:
         qpsol = DEFAULT_QPSOL
     options, qpsol_options = dict(spec.get("options", {})), dict(spec.get("qpsol_options", {}))
     where = ("solver", "options") if "options" in spec else ("solver", "name")

@@ -94,7 +94,7 @@ def problems(solver: str, options: dict[str, Any], qpsol: str = "",
     """What is wrong with a solver's options (empty: nothing), one message each."""
     if solver not in SOLVERS:
         return []  # the solver's name is reported by itself
-    if solver == "impactc_sqp":
+    if SOLVERS[solver].backend == "compiled":  # impactc's own: its options are its schema's
         return _schema_problems(options)
     info, found = SOLVERS[solver], []
     for name, value in options.items():

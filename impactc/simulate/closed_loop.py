@@ -28,6 +28,7 @@ from impactc.frontend.model import build_model, time_names
 from impactc.frontend.problem import U_PREV
 from impactc.frontend.schema import check_against_schema
 from impactc.frontend.source import ModelSource, load_source
+from impactc.registries import SOLVERS
 from impactc.solve.solver import Solver, SolveResult
 from impactc.transcription.integrators import collocation
 from impactc.transcription.nlp import Nlp
@@ -234,7 +235,7 @@ class CasadiController:
 
     def solve(self, x: np.ndarray) -> SolveResult:
         self.set_parameter(self.nlp.problem.x_current, x)
-        compiled = self.nlp.problem.solver.name == "impactc_sqp"
+        compiled = SOLVERS[self.nlp.problem.solver.name].backend == "compiled"
         base = self.last if self.last is not None and self.last.success else self.good
         if compiled and self.last is not None:  # the C controller keeps its own starts
             result = self.solver.solve(self.p, hot=True)

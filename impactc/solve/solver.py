@@ -144,7 +144,7 @@ class Solver:
     def _make_backend(self, backend: str, expand: bool) -> Any:
         nlp, config = self.nlp, self.config
         options = solver_options(config, nlp)
-        if config.name == "sqpmethod":
+        if SOLVERS[config.name].takes_qpsol:
             # the very graph the C export generates, so that both agree to the bit
             return SqpSteps(nlp, options, expand=expand_for_export(nlp, options))
         problem = {"x": nlp.w, "p": nlp.p, "f": nlp.f, "g": nlp.g}
@@ -176,7 +176,7 @@ class Solver:
         refusal = self._refusal(p, w0, lbw, ubw, lbg, ubg)
         if refusal:
             run = (w0, float("nan"), refusal, 0, None, None)
-        elif self.config.name == "impactc_sqp":
+        elif SOLVERS[self.config.name].backend == "compiled":
             w, status, iterations, lam_w, lam_g = self._backend.solve(given, p, hot)
             run = (w, float(self._objective(w, p)[0]), status, iterations, lam_w, lam_g)
         else:
@@ -227,7 +227,7 @@ class Solver:
 
     def describe(self) -> str:
         c = self.config
-        return f"{c.name}+{c.qpsol}" if c.qpsol and c.name == "sqpmethod" else c.name
+        return f"{c.name}+{c.qpsol}" if c.qpsol and SOLVERS[c.name].takes_qpsol else c.name
 
 
 class SqpSteps:

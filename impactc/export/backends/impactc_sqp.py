@@ -22,7 +22,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from impactc.export.backends import Backend
+from impactc.export.backends import Backend, CFunction
+from impactc.export.c_literals import c_ints, c_numbers, c_option
 from impactc.export.codegen import GeneratedCode, renamed
 from impactc.transcription.nlp import Nlp
 from impactc.transcription.stageform import StageClass, StageOcp
@@ -134,7 +135,6 @@ def functions(nlp: Nlp) -> dict[str, ca.Function]:
     (distinct,), _ = _shared(ocp, exact_hessian(nlp))
     out = {f"{kind}_{i}": renamed(f, f"{prefix}_cg_{kind}_{i}", dense=kind not in SPARSE_KINDS)
            for kind, fs in distinct.items() for i, f in enumerate(fs)}
-    out["simulate"] = renamed(nlp.simulator, f"{prefix}_cg_simulate")
     return out
 
 
@@ -148,17 +148,8 @@ def _count(c: StageClass, kind: str) -> int:
     return b.size if b is not None else 0
 
 
-def _c_numbers(values: Any) -> str:
-    flat = np.asarray(values, dtype=float).ravel()
-    if flat.size == 0:
-        return "0"
-    return ", ".join("HUGE_VAL" if np.isinf(v) and v > 0 else "-HUGE_VAL" if np.isinf(v)
-                     else repr(float(v)) for v in flat)
 
 
-def _c_ints(values: Any) -> str:
-    flat = np.asarray(values, dtype=int).ravel()
-    return ", ".join(str(int(v)) for v in flat) if flat.size else "0"
 
 
 def _patterns(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
@@ -182,7 +173,7 @@ def _patterns(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
             rows.append("{ " + ", ".join(entries) + " }")
             room = max(room, needed)
         tables[f"{kind}_patterns"] = ",\n  ".join(rows)
-    return {**tables, "scatter_index": _c_ints(index), "scatter_size": max(1, len(index)),
+    return {**tables, "scatter_index": c_ints(index), "scatter_size": max(1, len(index)),
             "nonzeros": room}
 
 
@@ -231,25 +222,24 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     return {
         "solver_doc": "impactc_sqp: impactc's structure-exploiting SQP (a Riccati-based QP "
                       "per iteration), hand-written C99, libm only",
-        "classes": classes, "class_of": _c_ints(ocp.class_of), "n_classes": len(classes),
-        "unit_x": _c_numbers(unit_x), "unit_x_size": max(1, len(unit_x)),
-        "unit_u": _c_numbers(unit_u), "unit_u_size": max(1, len(unit_u)),
+        "classes": classes, "class_of": c_ints(ocp.class_of), "n_classes": len(classes),
+        "unit_x": c_numbers(unit_x), "unit_x_size": max(1, len(unit_x)),
+        "unit_u": c_numbers(unit_u), "unit_u_size": max(1, len(unit_u)),
         "n_jac": jacs, "n_hess": hesses, "n_eval": evals, "n_bounds": bounds,
-        "stage_nx": _c_ints([d[0] for d in stage_dims]),
-        "stage_nu": _c_ints([d[1] for d in stage_dims]),
-        "stage_ng": _c_ints([d[2] for d in stage_dims]),
+        "stage_nx": c_ints([d[0] for d in stage_dims]),
+        "stage_nu": c_ints([d[1] for d in stage_dims]),
+        "stage_ng": c_ints([d[2] for d in stage_dims]),
         "nps_max": nps_max,
         "nx_max": max(1, nx_max), "nu_max": max(1, nu_max),
         "memory_doubles": f"{doubles} + IC_GLOBAL_DOUBLES({nx_max}, {nu_max}, {L})",
         "memory_ints": f"{ints} + IC_GLOBAL_INTS({nx_max}, {nu_max}, {L})",
-        "ps_index": _c_ints(np.concatenate(ps_index) if ps_index else []),
-        "ps_offset": _c_ints(ps_offset), "ps_total": max(1, int(ps_offset[-1])),
-        "x_nominal": _c_numbers(x_nominal), "u_nominal": _c_numbers(u_nominal),
-        "x_offset": _c_ints(x_offset), "u_offset": _c_ints(u_offset),
+        "ps_index": c_ints(np.concatenate(ps_index) if ps_index else []),
+        "ps_offset": c_ints(ps_offset), "ps_total": max(1, int(ps_offset[-1])),
+        "x_nominal": c_numbers(x_nominal), "u_nominal": c_numbers(u_nominal),
+        "x_offset": c_ints(x_offset), "u_offset": c_ints(u_offset),
         "x_total": max(1, x_nominal.size), "u_total": max(1, u_nominal.size),
         "multiplier_total": max(1, sum(d[3] + d[0] + d[1] + d[2] for d in stage_dims)),
-        "options": {k: (repr(float(v)) if isinstance(v, float) else
-                        (int(v) if isinstance(v, bool) else v)) for k, v in options.items()},
+        "options": {k: c_option(v) for k, v in options.items()},
         "hessian_exact": int(options["hessian"] == "exact"),
         "max_iter": int(options["max_iter"]),
         **_patterns(distinct),
@@ -259,5 +249,13 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     }
 
 
-BACKEND = Backend(name="impactc_sqp", fits=fits, functions=functions, view=view,
-                  runtime=RUNTIME, template="impactc_sqp")
+_STRUCT, _DOUBLES = "_P", "_D"
+BACKEND = Backend(
+    name="impactc_sqp", solvers=("impactc_sqp",), stands_in=1, fits=fits, functions=functions,
+    view=view, runtime=RUNTIME, slots=frozenset({"api.h", "bindings"}),
+    c_api=(CFunction("prepare", "ctypes.c_int", (_STRUCT,)),
+           CFunction("feedback", "ctypes.c_int", (_STRUCT,)),
+           CFunction("get_stages", "ctypes.c_int", (_STRUCT, _DOUBLES)),
+           CFunction("set_stages", "ctypes.c_int", (_STRUCT, _DOUBLES)),
+           CFunction("set_option", "ctypes.c_int", (_STRUCT, "_S", "ctypes.c_double")),
+           CFunction("get_multipliers", "ctypes.c_int", (_STRUCT, _DOUBLES))))
