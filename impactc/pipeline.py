@@ -25,7 +25,7 @@ from impactc.simulate import closed_loop
 from impactc.solve.solver import Solver, SolveResult
 from impactc.transcription import transcribe
 from impactc.transcription.nlp import Nlp
-from impactc.transcription.stageform import StageOcp
+from impactc.transcription.stage_ocp import StageOcp
 from impactc.transcription.staging import stage_form
 
 

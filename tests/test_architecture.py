@@ -70,6 +70,17 @@ def test_imports_go_down_the_pipeline() -> None:
     assert not upward, "imports that go back up the pipeline:\n" + "\n".join(upward)
 
 
+# a module past this many lines holds more than one idea (the runtime's C has its own files)
+MAX_MODULE_LINES = 450
+
+
+def test_no_module_is_over_the_size_of_one_idea() -> None:
+    sizes = {str(path.relative_to(ROOT)): len(path.read_text().splitlines())
+             for path in PACKAGE.rglob("*.py")}
+    assert len(sizes) > 40
+    assert {name: n for name, n in sizes.items() if n > MAX_MODULE_LINES} == {}
+
+
 def test_the_import_check_catches_an_upward_import(tmp_path: Path) -> None:
     bad = tmp_path / "bad.py"
     bad.write_text("def f():\n    from impactc.export.build import build\n")

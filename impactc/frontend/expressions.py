@@ -420,3 +420,10 @@ def parse_relation(text: str, scope: Mapping[str, Any]) -> Relation:
 
 def _as_casadi(value: Any) -> Any:
     return ca.DM(value) if isinstance(value, (int, float)) else value
+
+
+def report_expression_error(src: Any, path: Any, err: ExprError, errors: Any) -> None:
+    """An expression's errors (the first and any others found) as positioned diagnostics:
+    src a Source, path the JSON path of the expression's text, errors a Collector."""
+    for problem in [err, *getattr(err, "others", [])]:
+        errors.error(src.char_pos(path, problem.offset), problem.message)

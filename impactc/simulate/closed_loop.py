@@ -32,7 +32,7 @@ from impactc.registries import SOLVERS
 from impactc.solve.solver import Solver, SolveResult
 from impactc.transcription.integrators import collocation
 from impactc.transcription.nlp import Nlp
-from impactc.transcription.stages import make_stage
+from impactc.transcription.point_functions import make_stage
 
 PLANT_SUBSTEPS = 20
 

@@ -8,9 +8,10 @@ from collections.abc import Callable
 from impactc.frontend.problem import Method, Problem
 from impactc.registries import METHODS
 from impactc.transcription.flat import flatten
+from impactc.transcription.intervals import INTERVALS
 from impactc.transcription.nlp import Nlp
-from impactc.transcription.stageform import StageOcp
-from impactc.transcription.staging import INTERVALS, stage_form
+from impactc.transcription.stage_ocp import StageOcp
+from impactc.transcription.staging import stage_form
 
 # the implementation of every method in the registry: its interval, and how w is laid out
 TRANSCRIBERS: dict[str, Callable[[StageOcp], Nlp]] = {

@@ -17,8 +17,8 @@ import casadi as ca
 import numpy as np
 
 from impactc.transcription.nlp import Nlp
-from impactc.transcription.stageform import StageClass, StageOcp
-from impactc.transcription.stages import over_grid
+from impactc.transcription.point_functions import over_grid
+from impactc.transcription.stage_ocp import StageClass, StageOcp
 
 
 def _stage_groups(ocp: StageOcp) -> list[tuple[int, list[int]]]:

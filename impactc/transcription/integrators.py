@@ -11,7 +11,7 @@ from typing import Any
 
 import casadi as ca
 
-from impactc.transcription.stages import Stage
+from impactc.transcription.point_functions import Stage
 
 
 def explicit(stage: Stage, N: int, steps: int, scheme: str) -> ca.Function:

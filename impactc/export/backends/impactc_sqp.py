@@ -26,7 +26,7 @@ from impactc.export.backends import Backend, CFunction
 from impactc.export.c_literals import c_ints, c_numbers, c_option
 from impactc.export.codegen import GeneratedCode, renamed
 from impactc.transcription.nlp import Nlp
-from impactc.transcription.stageform import StageClass, StageOcp
+from impactc.transcription.stage_ocp import StageClass, StageOcp
 
 RUNTIME = ("impactc_runtime.h", "impactc_dense.c", "impactc_riccati.c", "impactc_qp.c",
            "impactc_sqp.c")

@@ -1,0 +1,105 @@
+"""The intervals of the transcription methods: what ties x_k to x_{k+1}, the local variables
+it adds and the equations it imposes on them (an integrator for the shooting methods, the
+collocation equations of every finite element for direct collocation)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+
+from impactc.frontend.problem import Method
+from impactc.transcription import integrators
+from impactc.transcription.point_functions import Stage
+
+
+@dataclass(frozen=True)
+class Interval:
+    """What ties x_k to x_{k+1}: local variable blocks (kind, shape) and the step
+    (x, u, z, local, params, t0, T) -> (x_end, quadrature, equality rows)."""
+
+    blocks: tuple[tuple[str, tuple[int, ...]], ...]
+    step: Callable[..., tuple[Any, Any, Any]]
+    simulator: ca.Function
+    symbolic: Any  # the symbol type the step needs (MX for a rootfinder inside)
+    # the points inside the interval where a `grid: integrator` constraint holds too:
+    # (x, u, z, local, params, t0, T) -> (X, Z, t), one column per point, and how many
+    points: Callable[..., tuple[Any, Any, Any]] | None = None
+    n_points: int = 0
+
+
+def shooting_interval(stage: Stage, method: Method) -> Interval:
+    if method.integrator == "collocation":
+        integrator = integrators.collocation(stage, method.N, method.steps, method.degree,
+                                             method.scheme)
+    elif method.integrator == "discrete":
+        integrator = integrators.discrete(stage)
+    else:
+        integrator = integrators.explicit(stage, method.N, method.steps, method.integrator)
+
+    def step(x: Any, u: Any, z: Any, local: dict, params: Any, t0: Any, T: Any):
+        xf, qf, _ = integrator(x, u, z, params, t0, T)
+        return xf, qf, ca.DM(0, 1)
+    symbolic = ca.MX if method.integrator == "collocation" else stage.symbolic
+    inner, count = _inner_points(stage, method)
+
+    def points(x: Any, u: Any, z: Any, local: dict, params: Any, t0: Any, T: Any):
+        return inner(x, u, z, params, t0, T)
+    return Interval((), step, integrator, symbolic, points if inner else None, count)
+
+
+def _inner_points(stage: Stage, method: Method) -> tuple[ca.Function | None, int]:
+    """A shooting interval's inner points: where its integration steps meet, or its
+    collocation points (built only for a problem with a `grid: integrator` constraint)."""
+    N, steps = method.N, method.steps
+    if not any(c.grid == "integrator" for c in stage.problem.constraints):
+        return None, 0
+    if method.integrator == "collocation":
+        return (integrators.collocation_points(stage, N, steps, method.degree, method.scheme),
+                method.degree * steps)
+    if method.integrator == "discrete" or steps == 1:
+        return None, 0
+    return integrators.explicit_points(stage, N, steps, method.integrator), steps - 1
+
+
+def collocation_interval(stage: Stage, method: Method) -> Interval:
+    """``steps`` finite elements of ``degree`` collocation points each; the states where the
+    elements meet are local variables too."""
+    d, M, nx, nz, N = method.degree, method.steps, stage.nx, stage.nz, method.N
+    equations = integrators.collocation_equations(stage, d, method.scheme)
+    blocks = tuple((kind, shape) for kind, shape in (("xc", (nx, d * M)), ("zc", (nz, d * M)),
+                                                      ("xe", (nx, M - 1)))
+                   if shape[0] * shape[1] > 0)
+
+    def step(x: Any, u: Any, z: Any, local: dict, params: Any, t0: Any, T: Any):
+        h = T / N / M
+        Zc = local.get("zc", ca.DM(0, d * M))
+        start, residuals, quad = x, [], 0
+        for m in range(M):
+            cols = slice(m * d, (m + 1) * d)
+            residual, x_end, q = equations(start, local["xc"][:, cols], Zc[:, cols], u,
+                                           params, t0 + m * h, T, h)
+            residuals.append(residual)
+            quad = quad + q
+            if m < M - 1:
+                residuals.append(local["xe"][:, m] - x_end)
+                start = local["xe"][:, m]
+            else:
+                start = x_end
+        return start, quad, ca.vertcat(*residuals)
+    tau = ca.collocation_points(d, method.scheme)
+
+    def points(x: Any, u: Any, z: Any, local: dict, params: Any, t0: Any, T: Any):
+        h = T / N / M
+        times = ca.horzcat(*[t0 + (m + tau[j]) * h for m in range(M) for j in range(d)])
+        return local["xc"], local.get("zc", ca.DM(0, d * M)), times
+    simulator = integrators.collocation(stage, N, M, d, method.scheme)
+    return Interval(blocks, step, simulator, stage.symbolic, points, d * M)
+
+
+INTERVALS: dict[str, Callable[[Stage, Method], Interval]] = {
+    "multiple_shooting": shooting_interval, "single_shooting": shooting_interval,
+    "direct_collocation": collocation_interval,
+}
