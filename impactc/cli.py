@@ -18,7 +18,7 @@ import click
 
 from impactc import __version__
 from impactc.errors import BuildError, EnvironmentProblem, ProblemError, SolverFailure, UsageError
-from impactc.registries import INTEGRATORS, METHODS, TARGETS
+from impactc.registries import INTEGRATORS, MACHINES, METHODS, PRECISIONS, TARGETS
 
 EXIT_INPUT, EXIT_ENVIRONMENT, EXIT_SOLVER, EXIT_INTERNAL = 1, 2, 3, 70
 
@@ -190,7 +190,8 @@ def _problem_options(command: Callable[..., Any]) -> Callable[..., Any]:
 
 def _load(file: str, sets: tuple[str, ...], solver: str | None, qpsol: str | None,
           solver_options: tuple[str, ...], method: str | None, N: int | None,
-          integrator: str | None, native: bool = False) -> Any:
+          integrator: str | None, native: bool = False, precision: str | None = None,
+          machine: str | None = None) -> Any:
     """The checked problem (IR 1), its warnings printed first (on stderr, before any result)."""
     from impactc.frontend.native import POLICY, YES
     from impactc.frontend.overrides import Overrides
@@ -198,7 +199,7 @@ def _load(file: str, sets: tuple[str, ...], solver: str | None, qpsol: str | Non
     if native:  # for this command (_guarded restores the policy after it)
         POLICY.set(YES)
     overrides = Overrides(Overrides.parse_sets(sets), solver, qpsol, method, N, integrator,
-                          Overrides.parse_options(solver_options))
+                          Overrides.parse_options(solver_options), precision, machine)
     problem = load_problem(file, overrides)
     for warning in problem.warnings:
         click.echo(str(warning), err=True)
@@ -258,6 +259,13 @@ def solve(file: str, as_json: bool, plot: str | None, **problem: Any) -> int:
 @click.option("--export", "exports", multiple=True, type=click.Choice(list(TARGETS)),
               help="Also make this target, beyond the problem file's export list (fmu: an "
                    "FMI 3.0 co-simulation FMU, fmu2: an FMI 2.0 one).")
+@click.option("--precision", type=click.Choice(list(PRECISIONS)),
+              help="The controller's numbers, as 'precision' in the file's export section "
+                   "(single: float, with impactc_sqp).")
+@click.option("--target", "machine", type=click.Choice(list(MACHINES)),
+              help="The machine to compile for, as 'target' in the file's export section: "
+                   "the library and hello world cross-compiled, their sizes reported, the "
+                   "hello world run under QEMU where it is installed.")
 @_problem_options
 @_guarded
 def build(files: tuple[str, ...], output: str | None, no_compile: bool, allow_existing: bool,
@@ -286,9 +294,11 @@ def _flags(no_compile: bool, allow_existing: bool, force: bool,
         flags += ["--set", value]
     for value in options["solver_options"]:
         flags += ["--option", value]
-    for key in ("solver", "qpsol", "method", "N", "integrator"):
-        if options[key] is not None:
+    for key in ("solver", "qpsol", "method", "N", "integrator", "precision"):
+        if options.get(key) is not None:
             flags += [f"--{key}", str(options[key])]
+    if options.get("machine") is not None:
+        flags += ["--target", options["machine"]]
     if options.get("native"):
         flags.append("--native")
     return flags

@@ -158,7 +158,8 @@ class TargetInfo:
 
 
 TARGETS: dict[str, TargetInfo] = {
-    "c": TargetInfo("c", (("c/api.h.j2", "{name}.h"), ("c/api.c.j2", "{name}.c"),
+    "c": TargetInfo("c", (("c/config.h.j2", "{name}_config.h"),
+                          ("c/api.h.j2", "{name}.h"), ("c/api.c.j2", "{name}.c"),
                           ("c/hello_world.c.j2", "hello_world_{name}.c"),
                           ("c/Makefile.j2", "Makefile"), ("c/CMakeLists.txt.j2", "CMakeLists.txt"),
                           ("docs/README.md.j2", "README.md")),
@@ -181,6 +182,41 @@ TARGETS: dict[str, TargetInfo] = {
 }
 # what a problem file that names no export gets: the FMUs are asked for
 DEFAULT_TARGETS = ("c", "python", "simulink", "matlab")
+# the targets whose code follows the controller's real type (the others pass doubles)
+SINGLE_PRECISION_TARGETS = ("c", "python")
+PRECISIONS = ("double", "single")
+
+
+@dataclass(frozen=True)
+class MachineInfo:
+    """A machine the exported C is compiled for, with Debian's cross toolchain."""
+    name: str
+    compiler: str  # the C compiler's command
+    package: str  # the Debian package(s) that install it
+    flags: tuple[str, ...]  # what the compiler needs for the machine
+    bare_metal: bool  # no OS: newlib, semihosting, the package's startup and linker script
+    qemu: tuple[str, ...]  # the command that runs a program of it (the program appended)
+    description: str
+
+
+_CORTEX_M = ("-mthumb", "-mfloat-abi=hard")
+MACHINES: dict[str, MachineInfo] = {
+    "native": MachineInfo("native", "cc", "gcc", (), False, (), "this machine"),
+    "armhf": MachineInfo("armhf", "arm-linux-gnueabihf-gcc",
+                         "gcc-arm-linux-gnueabihf libc6-dev-armhf-cross",
+                         (), False, ("qemu-arm", "-L", "/usr/arm-linux-gnueabihf"),
+                         "ARM Linux, hard float (a Raspberry Pi, a BeagleBone)"),
+    "cortex-m7": MachineInfo("cortex-m7", "arm-none-eabi-gcc",
+                             "gcc-arm-none-eabi libnewlib-arm-none-eabi",
+                             ("-mcpu=cortex-m7", "-mfpu=fpv5-d16", *_CORTEX_M), True,
+                             ("qemu-system-arm", "-M", "mps2-an500"),
+                             "Cortex-M7 with a double-precision FPU (QEMU's MPS2 AN500)"),
+    "cortex-m4f": MachineInfo("cortex-m4f", "arm-none-eabi-gcc",
+                              "gcc-arm-none-eabi libnewlib-arm-none-eabi",
+                              ("-mcpu=cortex-m4", "-mfpu=fpv4-sp-d16", *_CORTEX_M), True,
+                              ("qemu-system-arm", "-M", "mps2-an386"),
+                              "Cortex-M4F, a single-precision FPU (QEMU's MPS2 AN386)"),
+}
 
 
 @dataclass(frozen=True)

@@ -105,7 +105,11 @@ def test_schema_enums_are_the_registries() -> None:
     assert method["type"]["enum"] == list(registries.METHODS)
     assert method["integrator"]["enum"] == list(registries.INTEGRATORS)
     assert method["scheme"]["enum"] == list(registries.COLLOCATION_SCHEMES)
-    assert props["export"]["items"]["enum"] == list(registries.TARGETS)
+    defs = _schema()["$defs"]
+    assert defs["export_targets"]["items"]["enum"] == list(registries.TARGETS)
+    assert defs["export_section"]["properties"]["precision"]["enum"] == \
+        list(registries.PRECISIONS)
+    assert defs["export_section"]["properties"]["target"]["enum"] == list(registries.MACHINES)
 
 
 def test_implementations_cover_every_registry_entry() -> None:

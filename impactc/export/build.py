@@ -25,13 +25,13 @@ from pathlib import Path
 import casadi as ca
 
 from impactc.errors import BuildError, EnvironmentProblem, SolverFailure, UsageError
-from impactc.export import codegen, fmu, toolchain
+from impactc.export import codegen, fmu, machines, toolchain
 from impactc.export.backends import Backend, backend_for
 from impactc.export.codegen import renamed
 from impactc.export.fingerprint import fingerprint
 from impactc.export.render import manifest, render_targets, view
 from impactc.frontend.problem import Problem
-from impactc.registries import TARGETS
+from impactc.registries import MACHINES, TARGETS, MachineInfo
 from impactc.transcription.nlp import Nlp
 
 
@@ -42,6 +42,8 @@ class BuildReport:
     generate_time: float = 0.0
     compile_time: float = 0.0
     static_memory: int = 0  # bytes of one controller's struct
+    footprint: list[str] = field(default_factory=list)  # on another machine: its sizes
+    machine_note: str = ""  # on another machine: what was run there, or why not
     hello_world: dict[str, str] = field(default_factory=dict)
     note: str = ""  # why the exported solver is not the one the problem file names
     not_solved: str = ""  # a smoke run's output where the exported solver did not solve
@@ -56,6 +58,7 @@ class BuildReport:
                      + (f", compiled in {self.compile_time:.2f} s" if self.compile_time else
                         " (not compiled: --no-compile)"))
         lines.append(f"static memory of one controller: {self.static_memory:,d} bytes")
+        lines += self.footprint + ([self.machine_note] if self.machine_note else [])
         lines.append("self-contained: yes (a C compiler and libm only)")
         return "\n".join(lines)
 
@@ -206,6 +209,11 @@ def install(staging: Path, output: Path, owned: set[str]) -> None:
     os.replace(staging / MANIFEST, output / MANIFEST)  # last: the folder is complete now
 
 
+# the hello world's start-up and linker script for QEMU's MPS2 boards (the Cortex-M targets)
+BOARDS = Path(__file__).resolve().parent / "boards"
+BOARD_FILES = ("impactc_mps2.ld", "impactc_mps2_startup.c")
+
+
 def common_functions(nlp: Nlp) -> dict[str, ca.Function]:
     """What the common API calls besides the backend's functions: the plant's simulator."""
     return {"simulate": renamed(nlp.simulator, f"{nlp.problem.name}_cg_simulate")}
@@ -215,10 +223,13 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
                 compile_and_run: bool, smoke: bool = True,
                 library_only: bool = False) -> BuildReport:
     start = time.perf_counter()
+    real = "float" if nlp.problem.precision == "single" else "double"
     code = codegen.generate(nlp.problem.name, {**backend.functions(nlp), **common_functions(nlp)},
-                            directory)
+                            directory, real)
     for name in backend.runtime:  # the runtime is copied as it is
         shutil.copyfile(backend.runtime_folder / name, directory / name)
+    for name in BOARD_FILES:  # so that `make TARGET=cortex-m4f BOARD=mps2` works in any folder
+        shutil.copyfile(BOARDS / name, directory / name)
     view_ = view(nlp, code, source_name, backend)
     targets = [t for t in TARGETS if t == "c" or t in nlp.problem.export]
     render_targets(view_, targets, directory)
@@ -228,6 +239,8 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
         start = time.perf_counter()
         toolchain.make(directory, [f"lib{nlp.problem.name}.so"])
         report.compile_time = time.perf_counter() - start
+    elif compile_and_run and nlp.problem.machine != "native":
+        _build_for(MACHINES[nlp.problem.machine], nlp.problem.name, directory, report, smoke)
     elif compile_and_run:
         start = time.perf_counter()
         toolchain.make(directory)
@@ -257,6 +270,38 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
     report.files = {p.name: p.stat().st_size for p in sorted(directory.iterdir())
                     if p.is_file() and p.suffix != ".o"}
     return report
+
+
+def _build_for(machine: MachineInfo, name: str, directory: Path, report: BuildReport,
+               smoke: bool) -> None:
+    """A cross build: the library and the C hello world made for the machine, what they take
+    there, and the hello world run under QEMU where it is installed (the Python one needs
+    the machine's Python: not run)."""
+    machines.require_toolchain(machine)
+    start = time.perf_counter()
+    toolchain.make(directory, arguments=machines.make_arguments(machine))
+    report.compile_time = time.perf_counter() - start
+    footprint = machines.footprint(directory, name, machine)
+    report.static_memory = footprint.controller
+    report.footprint = footprint.lines(machine)
+    prefix = machines.qemu_prefix(machine)
+    if not smoke:
+        return
+    if prefix is None:
+        report.machine_note = (f"the hello world was not run: {machine.qemu[0]} is not "
+                               f"installed (apt-get install {machines.qemu_package(machine)})")
+        return
+    try:
+        output = toolchain.run_hello_world_c(directory, name, prefix)
+    except SolverFailure as failure:
+        report.not_solved = str(failure)
+        return
+    report.hello_world["c"] = output
+    counted = machines.instructions(output) if machine.bare_metal else None
+    report.machine_note = f"the hello world ran under {' '.join(prefix[:3])}" + (
+        f": {counted[0]:,d} instructions for the first solve, {counted[1]:,d} for a later "
+        "one (the median; QEMU's -icount)" if counted else "")
+    _compare_hello_worlds(report)
 
 
 _STEP = re.compile(r"step\s+(\d+): status (-?\d+), .*objective (\S+),")

@@ -41,13 +41,14 @@ def renamed(function: ca.Function, name: str, dense: bool = True) -> ca.Function
     return ca.Function(name, inputs, outputs, function.name_in(), function.name_out())
 
 
-def generate(prefix: str, functions: dict[str, ca.Function], directory: Path) -> GeneratedCode:
+def generate(prefix: str, functions: dict[str, ca.Function], directory: Path,
+             real: str = "double") -> GeneratedCode:
     """Write <prefix>_casadi.c and .h into ``directory`` (no chdir, no moving files). The
     backend names every function <prefix>_cg_<role>."""
     name = f"{prefix}_casadi"
     named = dict(functions)
     generator = ca.CodeGenerator(f"{name}.c", {
-        "with_header": True, "prefix": f"{prefix}_cg_", "casadi_real": "double",
+        "with_header": True, "prefix": f"{prefix}_cg_", "casadi_real": real,
         "casadi_int": "long long int", "verbose": False, "cpp": False})
     for function in named.values():
         generator.add(function)

@@ -43,7 +43,8 @@ def compiler_identity() -> str:
 def fingerprint(problem: Problem, compiled: bool) -> str:
     digest = hashlib.sha256()
     for part in (__version__, code_hash(), problem.source_hash, repr(problem.method),
-                 repr(problem.solver), repr(problem.export), str(compiled),
+                 repr(problem.solver), repr(problem.export), problem.precision, problem.machine,
+                 str(compiled),
                  compiler_identity() if compiled else ""):
         digest.update(part.encode())
     for name in problem.inputs:

@@ -85,6 +85,8 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str, backend: Backend) -> d
         "name": name, "NAME": name.upper(), "class_name": class_name(name),
         "description": problem.description, "version": __version__, **backend.template_values(),
         "backend_templates": backend.templates,
+        "precision": problem.precision, "single": problem.precision == "single",
+        "real": f"{problem.name}_real", "machine": problem.machine,
         "N": N, **sizes, "dims": dims, "work": work, "p_default": c_numbers(nlp.p_default),
         "x_guess": c_numbers(X0.T), "u_guess": c_numbers(U0.T), "z_guess": c_numbers(Z0.T),
         # the solver's variables are the physical ones divided by these (the pools are physical)

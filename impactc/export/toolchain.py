@@ -44,13 +44,18 @@ def c_compiler() -> str:
     return compiler
 
 
-def make(directory: Path, targets: list[str] | None = None, jobs: int = 2) -> str:
-    c_compiler()
-    return run(["make", f"-j{jobs}", *(targets or [])], directory)
+def make(directory: Path, targets: list[str] | None = None, jobs: int = 2,
+         arguments: list[str] | None = None) -> str:
+    """make in the folder: for this machine ($CC), or with arguments (TARGET=..., checked by
+    the caller) for another."""
+    if not arguments:
+        c_compiler()
+    return run(["make", f"-j{jobs}", *(arguments or []), *(targets or [])], directory)
 
 
-def run_hello_world_c(directory: Path, name: str) -> str:
-    return _smoke([str(directory / f"hello_world_{name}")], directory)
+def run_hello_world_c(directory: Path, name: str, prefix: list[str] | None = None) -> str:
+    """The C hello world, here or (prefix: QEMU's command) on another machine's emulator."""
+    return _smoke([*(prefix or []), str(directory / f"hello_world_{name}")], directory)
 
 
 def _smoke(command: list[str], directory: Path) -> str:

@@ -27,6 +27,8 @@ class Overrides:
     N: int | None = None
     integrator: str | None = None
     solver_options: dict[str, Any] = field(default_factory=dict)
+    precision: str | None = None  # build's --precision
+    machine: str | None = None  # build's --target
 
     @staticmethod
     def parse_options(items: tuple[str, ...]) -> dict[str, Any]:
@@ -82,7 +84,21 @@ def apply_to_source(source: Source, o: Overrides) -> Source:
                 options = solver.get("options") if isinstance(solver.get("options"), dict) \
                     else {}
                 solver["options"] = {**options, **o.solver_options}
+        _export_overrides(data, o)
     return Source(source.file, data, source.nodes)
+
+
+def _export_overrides(data: dict, o: Overrides) -> None:
+    """--precision and --target: the export section as a mapping, with them set."""
+    if o.precision is None and o.machine is None:
+        return
+    export = data.get("export")
+    section = dict(export) if isinstance(export, dict) else \
+        ({"targets": export} if isinstance(export, list) else {})
+    for key, value in (("precision", o.precision), ("target", o.machine)):
+        if value is not None:
+            section[key] = value
+    data["export"] = section
 
 
 def _check_known_options(solver: Any, options: dict[str, Any]) -> None:

@@ -189,6 +189,8 @@ class Problem:
     export: tuple[str, ...]
     t: Any
     T: Any
+    precision: str = "double"  # the controller's numbers: double or single (float)
+    machine: str = "native"  # what the C is compiled for (registries.MACHINES)
     x_current: str = ""  # the parameter an 'at: t0' constraint equates with x
     source_hash: str = ""
     warnings: tuple[Diagnostic, ...] = ()  # printed by the command line before any result
@@ -266,5 +268,6 @@ class Problem:
         lines.append(f"  solver {s.name}{' + ' + s.qpsol if s.qpsol else ''} {s.options}")
         if self.x_current:
             lines.append(f"  x_current: parameter {self.x_current}")
-        lines.append(f"  export: {', '.join(self.export)}")
+        lines.append(f"  export: {', '.join(self.export)} ({self.precision} precision, for "
+                     f"{self.machine})")
         return "\n".join(lines)

@@ -71,7 +71,8 @@ def cache_key(nlp: Nlp) -> str:
     for variables in (model.states, model.controls, model.algebraic):
         add([(v.name, v.scale) for v in variables])
     add([(p.name, p.shape, p.grid) for p in problem.parameters])
-    add((problem.name, problem.x_current, problem.horizon.kind, repr(nlp.method)))
+    add((problem.name, problem.x_current, problem.horizon.kind, repr(nlp.method),
+         problem.precision))
     options = problem.solver.options
     add([(k, options.get(k)) for k in STRUCTURAL_OPTIONS])
     for part in (__version__, code_hash(), compiler_identity()):

@@ -28,8 +28,8 @@ from impactc.export.codegen import GeneratedCode, renamed
 from impactc.transcription.nlp import Nlp
 from impactc.transcription.stage_ocp import StageClass, StageOcp
 
-RUNTIME = ("impactc_runtime.h", "impactc_dense.c", "impactc_riccati.c", "impactc_qp.c",
-           "impactc_sqp.c")
+RUNTIME = ("impactc_runtime.h", "impactc_float_math.h", "impactc_dense.c", "impactc_riccati.c",
+           "impactc_qp.c", "impactc_sqp.c")
 
 # the options of impactc_sqp (solver: {name: impactc_sqp, options: {...}}) and their defaults
 OPTIONS: dict[str, Any] = {
@@ -54,9 +54,19 @@ STATUSES = (
 )
 
 
+# in single precision (float's epsilon is 1.2e-7) the residuals cannot reach double's
+# tolerances: the defaults are the runtime's for floats (impactc_runtime.h), stationarity at
+# about 3 sqrt(eps), where a float solve's dual residual stalls
+SINGLE_PRECISION_OPTIONS: dict[str, Any] = {
+    "tol_stationarity": 1e-3, "tol_feasibility": 1e-4, "tol_complementarity": 1e-4,
+    "qp_tol": 1e-6,
+}
+
+
 def options_of(nlp: Nlp) -> dict[str, Any]:
     given = nlp.problem.solver.options if nlp.problem.solver.name == "impactc_sqp" else {}
-    return {**OPTIONS, **given}
+    single = SINGLE_PRECISION_OPTIONS if nlp.problem.precision == "single" else {}
+    return {**OPTIONS, **single, **given}
 
 
 def exact_hessian(nlp: Nlp) -> bool:
@@ -257,5 +267,5 @@ BACKEND = Backend(
            CFunction("feedback", "ctypes.c_int", (_STRUCT,)),
            CFunction("get_stages", "ctypes.c_int", (_STRUCT, _DOUBLES)),
            CFunction("set_stages", "ctypes.c_int", (_STRUCT, _DOUBLES)),
-           CFunction("set_option", "ctypes.c_int", (_STRUCT, "_S", "ctypes.c_double")),
+           CFunction("set_option", "ctypes.c_int", (_STRUCT, "_S", "_REAL")),
            CFunction("get_multipliers", "ctypes.c_int", (_STRUCT, _DOUBLES))))

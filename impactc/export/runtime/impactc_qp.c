@@ -20,9 +20,9 @@
  * soft, a QP always has one).
  * Multipliers follow CasADi's convention: positive at an upper bound, negative at a lower. */
 
-IC_STATIC double ic_entry_value(const ic_qp_stage* s, int c, const double* u, const double* x) {
+IC_STATIC ic_real ic_entry_value(const ic_qp_stage* s, int c, const ic_real* u, const ic_real* x) {
   int j;
-  double v;
+  ic_real v;
   if (c < s->nu) return u[c];
   if (c < s->nu + s->nx) return x[c - s->nu];
   c -= s->nu + s->nx;
@@ -33,7 +33,7 @@ IC_STATIC double ic_entry_value(const ic_qp_stage* s, int c, const double* u, co
 }
 
 /* g_u += w * d(entry)/du, g_x += w * d(entry)/dx */
-IC_STATIC void ic_entry_add(const ic_qp_stage* s, int c, double w, double* gu, double* gx) {
+IC_STATIC void ic_entry_add(const ic_qp_stage* s, int c, ic_real w, ic_real* gu, ic_real* gx) {
   int j;
   if (c < s->nu) {
     gu[c] += w;
@@ -49,7 +49,7 @@ IC_STATIC void ic_entry_add(const ic_qp_stage* s, int c, double w, double* gu, d
 }
 
 /* the recursion's Hessian blocks += w * J_c' J_c */
-IC_STATIC void ic_entry_add_hessian(const ic_qp_stage* s, int c, double w, ic_lq_stage* l) {
+IC_STATIC void ic_entry_add_hessian(const ic_qp_stage* s, int c, ic_real w, ic_lq_stage* l) {
   int i, j, nu = s->nu, nx = s->nx, ng = s->ng;
   if (c < nu) {
     l->R[c + c * nu] += w;
@@ -61,11 +61,11 @@ IC_STATIC void ic_entry_add_hessian(const ic_qp_stage* s, int c, double w, ic_lq
   }
   c -= nu + nx;
   for (j = 0; j < nu; ++j) {
-    double dj = w * s->D[c + j * ng];
+    ic_real dj = w * s->D[c + j * ng];
     for (i = 0; i < nu; ++i) l->R[i + j * nu] += s->D[c + i * ng] * dj;
   }
   for (j = 0; j < nx; ++j) {
-    double cj = w * s->C[c + j * ng];
+    ic_real cj = w * s->C[c + j * ng];
     for (i = 0; i < nu; ++i) l->S[i + j * nu] += s->D[c + i * ng] * cj;
     for (i = 0; i < nx; ++i) l->Q[i + j * nx] += s->C[c + i * ng] * cj;
   }
@@ -95,14 +95,14 @@ IC_STATIC int ic_qp_classify(ic_qp* qp) {
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     for (c = 0; c < s->nc; ++c) {
-      double lo = s->lb[c], hi = s->ub[c];
+      ic_real lo = s->lb[c], hi = s->ub[c];
       int kind = 0;
       if (lo != lo || hi != hi) return IC_QP_NOT_FINITE;
       if (lo > hi) return IC_QP_INFEASIBLE;
       if (lo == hi && !(s->soft[c] > 0)) kind = IC_IS_EQUAL;
       else {
-        if (lo > -HUGE_VAL) kind |= IC_HAS_LOWER;
-        if (hi < HUGE_VAL) kind |= IC_HAS_UPPER;
+        if (lo > -IC_INF) kind |= IC_HAS_LOWER;
+        if (hi < IC_INF) kind |= IC_HAS_UPPER;
         if (kind && s->soft[c] > 0) {
           kind |= IC_IS_SOFT;
           qp->any_soft = 1;
@@ -116,8 +116,8 @@ IC_STATIC int ic_qp_classify(ic_qp* qp) {
 
 /* The interior point's Hessian weight of one side: z / t for a hard side; for a soft one, the
  * slack eliminated: z / (t + z s / w) */
-IC_STATIC double ic_side_weight(const ic_qp_stage* s, int c, int side) {
-  double t = s->t[side][c], z = s->z[side][c];
+IC_STATIC ic_real ic_side_weight(const ic_qp_stage* s, int c, int side) {
+  ic_real t = s->t[side][c], z = s->z[side][c];
   if (s->kind[c] & IC_IS_SOFT) return z / (t + z * s->s[side][c] / s->w[side][c]);
   return z / t;
 }
@@ -154,7 +154,7 @@ IC_STATIC void ic_qp_load_matrices(ic_qp* qp, int use_active, int use_barrier) {
         ic_entry_row(s, c, l, qp->lq.ld_rows, l->ne);
         ++l->ne;
       } else if (use_barrier && kind) {
-        double w = 0.0;
+        ic_real w = 0.0;
         int side;
         for (side = 0; side < 2; ++side) if (kind & (1 << side)) w += ic_side_weight(s, c, side);
         ic_entry_add_hessian(s, c, w, l);
@@ -200,13 +200,13 @@ IC_STATIC int ic_qp_solve_active(ic_qp* qp) {
 /* Is the solution of the active set optimal (feasible, multipliers of the right sign)? Else
  * update the set: an active entry whose multiplier has the wrong sign leaves, an inactive
  * one that is violated joins. Returns 1 if optimal. */
-IC_STATIC int ic_qp_check_active(ic_qp* qp, double tol) {
+IC_STATIC int ic_qp_check_active(ic_qp* qp, ic_real tol) {
   int k, c, optimal = 1;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     for (c = 0; c < s->nc; ++c) {
       int kind = s->kind[c];
-      double y, mu = s->mu[c], scale;
+      ic_real y, mu = s->mu[c], scale;
       if (!kind || kind & IC_IS_EQUAL) continue;
       if (s->active[c] == IC_AT_UPPER && mu < -tol) {
         s->active[c] = 0;
@@ -233,13 +233,13 @@ IC_STATIC int ic_qp_check_active(ic_qp* qp, double tol) {
 /* The stationarity residual of the solution in the stages (its multipliers included),
  * relative to the size of the gradients: the recursion's own solution is verified too, so that
  * a nearly singular active set cannot pass for a solution. */
-IC_STATIC double ic_qp_stationarity(ic_qp* qp) {
+IC_STATIC ic_real ic_qp_stationarity(ic_qp* qp) {
   int k, c, i;
-  double worst = 0.0, scale = 1.0;
+  ic_real worst = 0.0, scale = 1.0;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
-    double* gu = s->wrk;
-    double* gx = s->wrk + s->nu;
+    ic_real* gu = s->wrk;
+    ic_real* gx = s->wrk + s->nu;
     ic_copy(s->nu, s->r, gu);
     ic_copy(s->nx, s->q, gx);
     scale = ic_max(scale, ic_max(ic_norm_inf(s->nu, s->r), ic_norm_inf(s->nx, s->q)));
@@ -275,18 +275,18 @@ IC_STATIC int ic_qp_active_set(ic_qp* qp, int max_iter) {
 /* ---- the interior point ---- */
 
 /* An entry's two sides: side 0 keeps y - lb >= 0, side 1 ub - y >= 0; g = sign (y - bound) */
-static const double ic_side_sign[2] = {1.0, -1.0};
+static const ic_real ic_side_sign[2] = {1.0, -1.0};
 
-IC_STATIC double ic_side_bound(const ic_qp_stage* s, int c, int side) {
+IC_STATIC ic_real ic_side_bound(const ic_qp_stage* s, int c, int side) {
   return side ? s->ub[c] : s->lb[c];
 }
 
 /* Residuals at the current point: the recursion's right-hand sides for the Newton step, the
  * stationarity r_d in its gradient, each side's primal residual g + s - t in res. Returns the
  * largest primal residual; *dual the largest stationarity residual. */
-IC_STATIC double ic_qp_residuals(ic_qp* qp, double* dual) {
+IC_STATIC ic_real ic_qp_residuals(ic_qp* qp, ic_real* dual) {
   int k, c, i, side;
-  double primal = 0.0;
+  ic_real primal = 0.0;
   *dual = 0.0;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
@@ -315,7 +315,7 @@ IC_STATIC double ic_qp_residuals(ic_qp* qp, double* dual) {
     }
     for (c = 0; c < s->nc; ++c) {
       int kind = s->kind[c];
-      double y;
+      ic_real y;
       if (!kind) continue;
       y = ic_entry_value(s, c, s->u, s->x);
       s->y[c] = y;
@@ -326,12 +326,12 @@ IC_STATIC double ic_qp_residuals(ic_qp* qp, double* dual) {
         continue;
       }
       for (side = 0; side < 2; ++side) {
-        double r;
+        ic_real r;
         if (!(kind & (1 << side))) continue;
         ic_entry_add(s, c, -ic_side_sign[side] * s->z[side][c], l->r, l->q);
         r = ic_side_sign[side] * (y - ic_side_bound(s, c, side)) - s->t[side][c];
         if (kind & IC_IS_SOFT) {
-          double rs = s->soft[c] - s->z[side][c] - s->w[side][c];
+          ic_real rs = s->soft[c] - s->z[side][c] - s->w[side][c];
           r += s->s[side][c];
           if (fabs(rs) > *dual) *dual = fabs(rs);
         }
@@ -340,7 +340,7 @@ IC_STATIC double ic_qp_residuals(ic_qp* qp, double* dual) {
       }
     }
     {
-      double d = ic_norm_inf(s->nu, l->r), e = ic_norm_inf(s->nx, l->q);
+      ic_real d = ic_norm_inf(s->nu, l->r), e = ic_norm_inf(s->nx, l->q);
       if (d > *dual || d != d) *dual = d;
       if (e > *dual || e != e) *dual = e;
     }
@@ -349,9 +349,9 @@ IC_STATIC double ic_qp_residuals(ic_qp* qp, double* dual) {
 }
 
 /* complementarity mu and the number of complementary pairs */
-IC_STATIC double ic_qp_mu(const ic_qp* qp, int* count) {
+IC_STATIC ic_real ic_qp_mu(const ic_qp* qp, int* count) {
   int k, c, side;
-  double sum = 0.0;
+  ic_real sum = 0.0;
   *count = 0;
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
@@ -372,8 +372,8 @@ IC_STATIC double ic_qp_mu(const ic_qp* qp, int* count) {
 
 /* One side's complementarity right-hand sides: t z - sigma mu (+ the affine step's product in
  * the corrector), and for a soft side the same for s w */
-IC_STATIC void ic_side_targets(const ic_qp_stage* s, int c, int side, double sigma_mu,
-                               int corrector, double* rc, double* rc2) {
+IC_STATIC void ic_side_targets(const ic_qp_stage* s, int c, int side, ic_real sigma_mu,
+                               int corrector, ic_real* rc, ic_real* rc2) {
   *rc = s->t[side][c] * s->z[side][c] - sigma_mu;
   *rc2 = s->s[side][c] * s->w[side][c] - sigma_mu;
   if (corrector) {
@@ -385,13 +385,13 @@ IC_STATIC void ic_side_targets(const ic_qp_stage* s, int c, int side, double sig
 /* One side's contribution a to the gradient (with the sign of its g) and its divisor d:
  * dz = -(a + z dg)/d, dg = sign dy. Hard: a = rc + z r, d = t. Soft (the slack s and its
  * multiplier w eliminated): a = rc + z r - z (rc2 + s rs)/w, d = t + z s / w. */
-IC_STATIC void ic_side_reduce(const ic_qp_stage* s, int c, int side, double rc, double rc2,
-                              double* a, double* d) {
-  double t = s->t[side][c], z = s->z[side][c], r = s->res[side][c];
+IC_STATIC void ic_side_reduce(const ic_qp_stage* s, int c, int side, ic_real rc, ic_real rc2,
+                              ic_real* a, ic_real* d) {
+  ic_real t = s->t[side][c], z = s->z[side][c], r = s->res[side][c];
   *a = rc + z * r;
   *d = t;
   if (s->kind[c] & IC_IS_SOFT) {
-    double sl = s->s[side][c], w = s->w[side][c], rs = s->soft[c] - z - w;
+    ic_real sl = s->s[side][c], w = s->w[side][c], rs = s->soft[c] - z - w;
     *a -= z * (rc2 + sl * rs) / w;
     *d += z * sl / w;
   }
@@ -399,13 +399,13 @@ IC_STATIC void ic_side_reduce(const ic_qp_stage* s, int c, int side, double rc, 
 
 /* One Newton solve with the complementarity targets: the recursion takes r_d + J'(the sides'
  * terms) as gradient; the step lands in du, dx, dlam, dnu and every side's dt, dz, ds, dw. */
-IC_STATIC int ic_qp_newton(ic_qp* qp, double sigma_mu, int corrector) {
+IC_STATIC int ic_qp_newton(ic_qp* qp, ic_real sigma_mu, int corrector) {
   int k, c, status, row, side;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     ic_lq_stage* l = &qp->lq.stages[k];
-    double* rd_u = s->wrk;
-    double* rd_x = rd_u + s->nu;
+    ic_real* rd_u = s->wrk;
+    ic_real* rd_x = rd_u + s->nu;
     if (!corrector) {  /* keep r_d: the corrector reuses it */
       ic_copy(s->nu, l->r, rd_u);
       ic_copy(s->nx, l->q, rd_x);
@@ -415,10 +415,10 @@ IC_STATIC int ic_qp_newton(ic_qp* qp, double sigma_mu, int corrector) {
     }
     for (c = 0; c < s->nc; ++c) {
       int kind = s->kind[c];
-      double g = 0.0;
+      ic_real g = 0.0;
       if (!kind || kind & IC_IS_EQUAL) continue;
       for (side = 0; side < 2; ++side) {
-        double rc, rc2, a, d;
+        ic_real rc, rc2, a, d;
         if (!(kind & (1 << side))) continue;
         ic_side_targets(s, c, side, sigma_mu, corrector, &rc, &rc2);
         ic_side_reduce(s, c, side, rc, rc2, &a, &d);
@@ -437,7 +437,7 @@ IC_STATIC int ic_qp_newton(ic_qp* qp, double sigma_mu, int corrector) {
     row = 0;
     for (c = 0; c < s->nc; ++c) {
       int kind = s->kind[c];
-      double dy;
+      ic_real dy;
       if (!kind) continue;
       if (kind & IC_IS_EQUAL) {
         s->dnu[c] = l->mu[row++];
@@ -445,7 +445,7 @@ IC_STATIC int ic_qp_newton(ic_qp* qp, double sigma_mu, int corrector) {
       }
       dy = ic_entry_value(s, c, s->du, s->dx);
       for (side = 0; side < 2; ++side) {
-        double rc, rc2, a, d, dg, dz;
+        ic_real rc, rc2, a, d, dg, dz;
         if (!(kind & (1 << side))) continue;
         ic_side_targets(s, c, side, sigma_mu, corrector, &rc, &rc2);
         ic_side_reduce(s, c, side, rc, rc2, &a, &d);
@@ -453,8 +453,8 @@ IC_STATIC int ic_qp_newton(ic_qp* qp, double sigma_mu, int corrector) {
         dz = -(a + s->z[side][c] * dg) / d;
         s->dz[side][c] = dz;
         if (kind & IC_IS_SOFT) {
-          double sl = s->s[side][c], w = s->w[side][c];
-          double rs = s->soft[c] - s->z[side][c] - w;
+          ic_real sl = s->s[side][c], w = s->w[side][c];
+          ic_real rs = s->soft[c] - s->z[side][c] - w;
           s->ds[side][c] = (-rc2 - sl * rs + sl * dz) / w;
           s->dw[side][c] = rs - dz;
         } else {
@@ -468,9 +468,9 @@ IC_STATIC int ic_qp_newton(ic_qp* qp, double sigma_mu, int corrector) {
 }
 
 /* the largest step in (0, 1] that keeps every t, z, s, w >= (1 - fraction) of its value */
-IC_STATIC double ic_qp_step_length(const ic_qp* qp, double fraction) {
+IC_STATIC ic_real ic_qp_step_length(const ic_qp* qp, ic_real fraction) {
   int k, c, side;
-  double alpha = 1.0;
+  ic_real alpha = 1.0;
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
     for (c = 0; c < s->nc; ++c) {
@@ -491,9 +491,9 @@ IC_STATIC double ic_qp_step_length(const ic_qp* qp, double fraction) {
 }
 
 /* complementarity after a step of length alpha (for Mehrotra's centering) */
-IC_STATIC double ic_qp_mu_after(const ic_qp* qp, double alpha, int count) {
+IC_STATIC ic_real ic_qp_mu_after(const ic_qp* qp, ic_real alpha, int count) {
   int k, c, side;
-  double sum = 0.0;
+  ic_real sum = 0.0;
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
     for (c = 0; c < s->nc; ++c) {
@@ -511,7 +511,7 @@ IC_STATIC double ic_qp_mu_after(const ic_qp* qp, double alpha, int count) {
   return count ? sum / count : 0.0;
 }
 
-IC_STATIC void ic_qp_take_step(ic_qp* qp, double alpha) {
+IC_STATIC void ic_qp_take_step(ic_qp* qp, ic_real alpha) {
   int k, c, i, side;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
@@ -545,10 +545,10 @@ IC_STATIC void ic_qp_start(ic_qp* qp) {
     ic_qp_stage* s = &qp->stages[k];
     ic_fill(s->nx, 0.0, s->lam);
     for (c = 0; c < s->nc; ++c) {
-      double y = ic_entry_value(s, c, s->u, s->x);
+      ic_real y = ic_entry_value(s, c, s->u, s->x);
       s->nu_eq[c] = 0.0;
       for (side = 0; side < 2; ++side) {
-        double g = ic_side_sign[side] * (y - ic_side_bound(s, c, side));
+        ic_real g = ic_side_sign[side] * (y - ic_side_bound(s, c, side));
         s->t[side][c] = 1.0;
         s->z[side][c] = s->s[side][c] = s->w[side][c] = 0.0;
         s->dt[side][c] = s->dz[side][c] = s->ds[side][c] = s->dw[side][c] = 0.0;
@@ -568,9 +568,9 @@ IC_STATIC void ic_qp_start(ic_qp* qp) {
 
 /* An infeasible QP drives the interior point's multipliers up without bound while its primal
  * residual stays; the barrier then makes the recursion's matrices break down too. */
-IC_STATIC int ic_qp_diverged(const ic_qp* qp, double scale) {
+IC_STATIC int ic_qp_diverged(const ic_qp* qp, ic_real scale) {
   int k, c;
-  double largest = 0.0;
+  ic_real largest = 0.0;
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
     for (c = 0; c < s->nc; ++c) largest = ic_max(largest, ic_max(s->z[0][c], s->z[1][c]));
@@ -580,7 +580,7 @@ IC_STATIC int ic_qp_diverged(const ic_qp* qp, double scale) {
 
 IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
   int it, count, status;
-  double scale = 1.0;
+  ic_real scale = 1.0;
   {
     int k;
     for (k = 0; k <= qp->N; ++k) {
@@ -591,7 +591,7 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
   }
   ic_qp_start(qp);
   for (it = 0; it < qp->max_iter; ++it) {
-    double dual, primal, mu, alpha, mu_aff, sigma;
+    ic_real dual, primal, mu, alpha, mu_aff, sigma;
     /* the matrices first: the residuals fill the recursion's vectors */
     ic_qp_load_matrices(qp, 0, 1);
     primal = ic_qp_residuals(qp, &dual);
@@ -609,7 +609,8 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
     if (primal > qp->tol * scale && ic_qp_diverged(qp, 1e6 * scale)) return IC_QP_INFEASIBLE;
     if ((status = ic_lq_factor(&qp->lq)) != IC_OK) {
       /* late, the barrier terms span too many orders of magnitude: as far as it goes */
-      if (it > 0 && mu <= 1e-8 * scale && primal <= 1e-6 * scale) return IC_QP_MAX_ITER;
+      if (it > 0 && mu <= IC_SQRT_EPS * scale && primal <= 64 * IC_SQRT_EPS * scale)
+        return IC_QP_MAX_ITER;
       if (status == IC_NOT_CONVEX && !(it > 0 && ic_qp_diverged(qp, scale))) {
         return IC_QP_NOT_CONVEX;
       }
@@ -618,7 +619,7 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
     if (ic_qp_newton(qp, 0.0, 0) != IC_OK) return IC_QP_INFEASIBLE;
     alpha = ic_qp_step_length(qp, 1.0);
     mu_aff = ic_qp_mu_after(qp, alpha, count);
-    sigma = mu > 0 ? pow(mu_aff / mu, 3) : 0.0;
+    sigma = mu > 0 ? ic_pow(mu_aff / mu, 3) : 0.0;
     if (sigma > 1.0) sigma = 1.0;
     if (ic_qp_newton(qp, sigma * mu, 1) != IC_OK) return IC_QP_INFEASIBLE;
     alpha = ic_qp_step_length(qp, 0.995);
@@ -626,7 +627,7 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
   }
   qp->iterations = qp->max_iter;
   {
-    double dual, primal;
+    ic_real dual, primal;
     ic_qp_load_matrices(qp, 0, 1);
     primal = ic_qp_residuals(qp, &dual);
     if (primal > qp->tol * scale && ic_qp_diverged(qp, scale)) return IC_QP_INFEASIBLE;
@@ -716,7 +717,7 @@ IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
   qp->stages = stages;
   qp->max_iter = 50;
   qp->max_active_set = 6;
-  qp->tol = 1e-10;
+  qp->tol = IC_QP_TOL_DEFAULT;
   qp->any_soft = 0;
   if (ic_lq_setup(&qp->lq, N, nx, nu, ne_max, lq_stages, a) != 0) return -1;
   for (k = 0; k <= N; ++k) {

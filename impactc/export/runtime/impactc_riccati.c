@@ -20,7 +20,7 @@
  * Gu = [Eu; H' B], Gx = [Ex; H' A] (the next stage's H, mh x nxn). Gu' goes to s->Fu (nu x m),
  * Gx to gx (m x nx, leading dimension m). */
 IC_STATIC void ic_stack_rows(const ic_lq_stage* s, const ic_lq_stage* next, int ld_rows,
-                          double* gx) {
+                          ic_real* gx) {
   int i, j, m = s->m;
   for (i = 0; i < s->ne; ++i) {
     for (j = 0; j < s->nu; ++j) s->Fu[j + i * s->nu] = s->Eu[i + j * ld_rows];
@@ -31,13 +31,13 @@ IC_STATIC void ic_stack_rows(const ic_lq_stage* s, const ic_lq_stage* next, int 
     for (i = 0; i < next->mh; ++i) {
       for (j = 0; j < s->nu; ++j) {
         int l;
-        double v = 0.0;
+        ic_real v = 0.0;
         for (l = 0; l < s->nxn; ++l) v += next->H[i + l * next->nx] * s->B[l + j * s->nxn];
         s->Fu[j + (s->ne + i) * s->nu] = v;
       }
       for (j = 0; j < s->nx; ++j) {
         int l;
-        double v = 0.0;
+        ic_real v = 0.0;
         for (l = 0; l < s->nxn; ++l) v += next->H[i + l * next->nx] * s->A[l + j * s->nxn];
         gx[s->ne + i + j * m] = v;
       }
@@ -47,12 +47,12 @@ IC_STATIC void ic_stack_rows(const ic_lq_stage* s, const ic_lq_stage* next, int 
 
 /* The rows that u cannot satisfy, W' Gx with W = perm [-X12; I], compressed to the
  * independent ones (the next-earlier stage sees at most nx of them). */
-IC_STATIC int ic_propagate(ic_lq_stage* s, const double* gx, double* work) {
+IC_STATIC int ic_propagate(ic_lq_stage* s, const ic_real* gx, ic_real* work) {
   int i, j, l, m = s->m, r = s->rank, nrest = m - r;
-  double* t = work;  /* the propagated rows, transposed: nx x nrest */
+  ic_real* t = work;  /* the propagated rows, transposed: nx x nrest */
   for (i = 0; i < nrest; ++i) {
     for (j = 0; j < s->nx; ++j) {
-      double v = gx[s->perm[r + i] + j * m];
+      ic_real v = gx[s->perm[r + i] + j * m];
       for (l = 0; l < r; ++l) v -= s->X12[l + i * s->nu] * gx[s->perm[l] + j * m];
       t[j + i * s->nx] = v;
     }
@@ -63,9 +63,9 @@ IC_STATIC int ic_propagate(ic_lq_stage* s, const double* gx, double* work) {
     return nrest;
   }
   {
-    double* tau = t + s->nx * nrest;
-    double* w = tau + (s->nx < nrest ? s->nx : nrest) + 1;
-    double norm = 0.0;
+    ic_real* tau = t + s->nx * nrest;
+    ic_real* w = tau + (s->nx < nrest ? s->nx : nrest) + 1;
+    ic_real norm = 0.0;
     int rk;
     for (i = 0; i < s->nx * nrest; ++i) if (fabs(t[i]) > norm) norm = fabs(t[i]);
     if (norm == 0.0) {
@@ -73,7 +73,7 @@ IC_STATIC int ic_propagate(ic_lq_stage* s, const double* gx, double* work) {
       for (i = 0; i < nrest; ++i) s->perm_h[i] = i;
     } else {
       /* copy before the QR: the kept rows are the original ones, not R's */
-      double* keep = w + nrest;
+      ic_real* keep = w + nrest;
       ic_copy(s->nx * nrest, t, keep);
       rk = ic_geqp3(s->nx, nrest, t, s->nx, s->perm_h, tau, w, IC_RANK_TOL);
       for (i = 0; i < rk; ++i) {
@@ -103,7 +103,7 @@ IC_STATIC int ic_box_rows(ic_lq_stage* s, const ic_lq_stage* next, int ld_rows) 
     int hit = -1;
     for (j = 0; j < s->nx; ++j) if (s->Ex[i + j * ld_rows] != 0.0) return 0;
     for (j = 0; j < s->nu; ++j) {
-      double v = s->Eu[i + j * ld_rows];
+      ic_real v = s->Eu[i + j * ld_rows];
       if (v == 0.0) continue;
       if (v != 1.0 || hit >= 0) return 0;
       hit = j;
@@ -125,7 +125,7 @@ IC_STATIC int ic_factor_box(ic_lq_stage* s) {
   if (nf > 0 && ic_potrf(nf, s->Lyy, nf)) return IC_NOT_CONVEX;
   ic_fill(nu * nx, 0.0, s->K);
   for (j = 0; j < nx; ++j) {
-    double* col = s->X12;  /* scratch: nf entries */
+    ic_real* col = s->X12;  /* scratch: nf entries */
     for (a = 0; a < nf; ++a) col[a] = -s->Qux[s->perm_h[a] + j * nu];
     ic_potrs(nf, s->Lyy, nf, col);
     for (a = 0; a < nf; ++a) s->K[s->perm_h[a] + j * nu] = col[a];
@@ -138,15 +138,15 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   ic_lq_stage* s = &lq->stages[k];
   const ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
   int nu = s->nu, nx = s->nx, i, j, free_u;
-  double* gx = lq->work_mat;
+  ic_real* gx = lq->work_mat;
   /* Quu = R + B'PB, Qux = S + B'PA, P_k starts as Q + A'PA: [A B]'P[A B] in two products */
   ic_copy(nu * nu, s->R, s->Quu);
   ic_copy(nu * nx, s->S, s->Qux);
   ic_copy(nx * nx, s->Q, s->P);
   if (next) {
     int nxn = s->nxn, nv = nx + nu, a, b;
-    double* PAB = lq->work;              /* nxn x nv */
-    double* M = PAB + nxn * nv;          /* nv x nv, x first */
+    ic_real* PAB = lq->work;              /* nxn x nv */
+    ic_real* M = PAB + nxn * nv;          /* nv x nv, x first */
     ic_gemm(0, 0, nxn, nv, nxn, 1.0, next->P, nxn, s->A, nxn, 0.0, PAB, nxn);
     ic_gemm_tn(nv, nv, nxn, 1.0, s->A, nxn, PAB, nxn, 0.0, M, nv);
     for (b = 0; b < nx; ++b) {
@@ -192,11 +192,11 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
     for (i = 0; i < nu * nx; ++i) s->K[i] = -s->K[i];
   } else {
     /* K: u = Kx + k; the rows fix Q1'u = Ka x (Ka = -R11'^-1 (perm' Gx)[0:r]) */
-    double* G = lq->work;          /* nu x nx: Q1 Ka */
-    double* Ka = G + nu * (nx > 0 ? nx : 1);   /* r x nx */
-    double* Q2 = s->Qh + s->rank * nu;         /* nu x free_u */
-    double* T = Ka + (s->rank > 0 ? s->rank : 1) * (nx > 0 ? nx : 1);  /* nu x nx */
-    double* Qyx = T + nu * (nx > 0 ? nx : 1);  /* free_u x nx */
+    ic_real* G = lq->work;          /* nu x nx: Q1 Ka */
+    ic_real* Ka = G + nu * (nx > 0 ? nx : 1);   /* r x nx */
+    ic_real* Q2 = s->Qh + s->rank * nu;         /* nu x free_u */
+    ic_real* T = Ka + (s->rank > 0 ? s->rank : 1) * (nx > 0 ? nx : 1);  /* nu x nx */
+    ic_real* Qyx = T + nu * (nx > 0 ? nx : 1);  /* free_u x nx */
     ic_fill(nu * nx, 0.0, G);
     if (s->rank > 0) {
       for (j = 0; j < nx; ++j) {
@@ -207,7 +207,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
     }
     if (free_u > 0) {
       /* Lyy = chol(Q2' Quu Q2) */
-      double* QQ = Qyx + free_u * (nx > 0 ? nx : 1);  /* nu x free_u */
+      ic_real* QQ = Qyx + free_u * (nx > 0 ? nx : 1);  /* nu x free_u */
       ic_gemm(0, 0, nu, free_u, nu, 1.0, s->Quu, nu, Q2, nu, 0.0, QQ, nu);
       ic_gemm(1, 0, free_u, free_u, nu, 1.0, Q2, nu, QQ, nu, 0.0, s->Lyy, free_u);
       if (ic_potrf(free_u, s->Lyy, free_u)) return IC_NOT_CONVEX;
@@ -227,7 +227,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   if (nu > 0 && nx > 0 && (s->box || s->m == 0)) {
     ic_gemm_tn(nx, nx, nu, 1.0, s->Qux, nu, s->K, nu, 1.0, s->P, nx);
   } else if (nu > 0 && nx > 0) {
-    double* QK = lq->work;  /* nu x nx */
+    ic_real* QK = lq->work;  /* nu x nx */
     ic_gemm(0, 0, nu, nx, nu, 1.0, s->Quu, nu, s->K, nu, 0.0, QK, nu);
     ic_gemm(1, 0, nx, nx, nu, 1.0, s->K, nu, QK, nu, 1.0, s->P, nx);
     ic_gemm(1, 0, nx, nx, nu, 1.0, s->K, nu, s->Qux, nu, 1.0, s->P, nx);
@@ -241,7 +241,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
 IC_STATIC int ic_factor_initial(ic_lq* lq) {
   ic_lq_stage* s = &lq->stages[0];
   int nx = s->nx, mh = s->mh, free_x, i;
-  double* Q2;
+  ic_real* Q2;
   lq->rank0 = 0;
   if (mh > 0) {
     for (i = 0; i < mh; ++i) {
@@ -254,7 +254,7 @@ IC_STATIC int ic_factor_initial(ic_lq* lq) {
   free_x = nx - lq->rank0;
   Q2 = lq->Q0 + lq->rank0 * nx;
   if (free_x > 0) {
-    double* PQ = lq->work;
+    ic_real* PQ = lq->work;
     ic_gemm(0, 0, nx, free_x, nx, 1.0, s->P, nx, Q2, nx, 0.0, PQ, nx);
     ic_gemm(1, 0, free_x, free_x, nx, 1.0, Q2, nx, PQ, nx, 0.0, lq->L0, free_x);
     if (ic_potrf(free_x, lq->L0, free_x)) return IC_NOT_CONVEX;
@@ -276,9 +276,9 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
   ic_lq_stage* s = &lq->stages[k];
   const ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
   int nu = s->nu, nx = s->nx, m = s->m, r = s->rank, free_u = nu - r, i, j;
-  double* c = lq->work;              /* nxn: P b + p of the next stage */
-  double* qx = c + (next ? s->nxn : 0) + 1;  /* nx, then nu: [A B]'c */
-  double* t = qx + nx + nu + 1;      /* nu */
+  ic_real* c = lq->work;              /* nxn: P b + p of the next stage */
+  ic_real* qx = c + (next ? s->nxn : 0) + 1;  /* nx, then nu: [A B]'c */
+  ic_real* t = qx + nx + nu + 1;      /* nu */
   if (next) {
     ic_copy(s->nxn, next->p, c);
     ic_gemv_n(s->nxn, s->nxn, 1.0, next->P, s->nxn, s->b, 1.0, c);
@@ -312,21 +312,21 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
     ic_gemv_n(nu, r, 1.0, s->Qh, nu, t, 0.0, s->k);
     /* the propagated rows' right-hand side, W' g, compressed */
     for (i = 0; i < m - r; ++i) {
-      double v = s->g[s->perm[r + i]];
+      ic_real v = s->g[s->perm[r + i]];
       for (j = 0; j < r; ++j) v -= s->X12[j + i * nu] * s->g[s->perm[j]];
       s->hfull[i] = v;
     }
     if (nx == 0 || s->mh == 0) {
       /* every propagated row must hold by itself */
-      double scale = 1.0 + ic_norm_inf(m, s->g);
+      ic_real scale = 1.0 + ic_norm_inf(m, s->g);
       for (i = 0; i < m - r; ++i) {
         if (fabs(s->hfull[i]) > IC_CONSISTENCY_TOL * scale) return IC_INCONSISTENT;
       }
     } else {
-      double scale = 1.0 + ic_norm_inf(m, s->g);
+      ic_real scale = 1.0 + ic_norm_inf(m, s->g);
       for (i = 0; i < s->mh; ++i) s->h[i] = s->hfull[s->perm_h[i]];
       for (j = 0; j < m - r - s->mh; ++j) {
-        double v = s->hfull[s->perm_h[s->mh + j]];
+        ic_real v = s->hfull[s->perm_h[s->mh + j]];
         for (i = 0; i < s->mh; ++i) v -= s->C3[i + j * nx] * s->h[i];
         if (fabs(v) > IC_CONSISTENCY_TOL * scale) return IC_INCONSISTENT;
       }
@@ -340,8 +340,8 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
     for (i = 0; i < nu; ++i) s->k[i] = -s->k[i];
   } else if (free_u > 0) {
     /* y = -Qyy^-1 Q2'(Quu k + qu); k += Q2 y */
-    double* Q2 = s->Qh + r * nu;
-    double* y = t + nu + 1;
+    ic_real* Q2 = s->Qh + r * nu;
+    ic_real* y = t + nu + 1;
     ic_copy(nu, s->qu, t);
     ic_gemv_n(nu, nu, 1.0, s->Quu, nu, s->k, 1.0, t);
     ic_gemv_t(nu, free_u, -1.0, Q2, nu, t, 0.0, y);
@@ -363,23 +363,23 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
 IC_STATIC int ic_solve_initial(ic_lq* lq) {
   ic_lq_stage* s = &lq->stages[0];
   int nx = s->nx, r = lq->rank0, free_x = nx - r, i, j, mh = s->mh;
-  double* a = lq->work;
-  double* y = a + nx + 1;
-  double* t = y + nx + 1;
+  ic_real* a = lq->work;
+  ic_real* y = a + nx + 1;
+  ic_real* t = y + nx + 1;
   ic_fill(nx, 0.0, s->x);
   for (i = 0; i < r; ++i) a[i] = -s->h[lq->perm0[i]];
   ic_trsv_ut(r, lq->F0, nx, a);
   ic_gemv_n(nx, r, 1.0, lq->Q0, nx, a, 0.0, s->x);
   if (mh > r) {  /* rows beyond the rank must hold (the propagation kept independent ones) */
-    double scale = 1.0 + ic_norm_inf(mh, s->h);
+    ic_real scale = 1.0 + ic_norm_inf(mh, s->h);
     for (j = r; j < mh; ++j) {
-      double v = s->h[lq->perm0[j]];
+      ic_real v = s->h[lq->perm0[j]];
       for (i = 0; i < nx; ++i) v += s->H[lq->perm0[j] + i * nx] * s->x[i];
       if (fabs(v) > IC_CONSISTENCY_TOL * scale) return IC_INCONSISTENT;
     }
   }
   if (free_x > 0) {
-    double* Q2 = lq->Q0 + r * nx;
+    ic_real* Q2 = lq->Q0 + r * nx;
     ic_copy(nx, s->p, t);
     ic_gemv_n(nx, nx, 1.0, s->P, nx, s->x, 1.0, t);
     ic_gemv_t(nx, free_x, -1.0, Q2, nx, t, 0.0, y);
@@ -405,10 +405,10 @@ IC_STATIC void ic_stage_multipliers(ic_lq* lq, int k) {
   ic_lq_stage* s = &lq->stages[k];
   ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
   int nu = s->nu, m = s->m, r = s->rank, i, j;
-  double* grad = lq->work;        /* nu */
-  double* a = grad + nu + 1;      /* r */
-  double* mut = a + nu + 1;       /* m: the stacked rows' multipliers, in their own order */
-  double* nfull = mut + m + 1;    /* m - r */
+  ic_real* grad = lq->work;        /* nu */
+  ic_real* a = grad + nu + 1;      /* r */
+  ic_real* mut = a + nu + 1;       /* m: the stacked rows' multipliers, in their own order */
+  ic_real* nfull = mut + m + 1;    /* m - r */
   if (m == 0) return;
   /* grad_u = Quu u + Qux x + qu; mu_p = perm [R11^-1 Q1' (-grad_u); 0] */
   ic_copy(nu, s->qu, grad);
@@ -473,8 +473,8 @@ IC_STATIC int ic_lq_solve(ic_lq* lq) {
 
 /* ---- memory: every array of the recursion, cut from one caller-owned block ---- */
 
-IC_STATIC double* ic_take(ic_arena* a, int n) {
-  double* p;
+IC_STATIC ic_real* ic_take(ic_arena* a, int n) {
+  ic_real* p;
   if (n < 1) n = 1;
   if (a->nd + n > a->capd) {
     a->failed = 1;

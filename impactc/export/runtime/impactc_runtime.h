@@ -8,7 +8,41 @@
 #ifndef IMPACTC_RUNTIME_H
 #define IMPACTC_RUNTIME_H
 
+/* The precision: double, or float where IC_SINGLE is defined (the exported folder's
+ * <name>_config.h defines it for `precision: single`). In single precision the math functions
+ * are the float ones (impactc_float_math.h: sqrt of a float is sqrtf) and the folder's Makefile
+ * compiles with -fsingle-precision-constant, so that no operation falls back to double (on a
+ * Cortex-M4F, a library call each). Every tolerance below is written in terms of the type's
+ * epsilon: those at double scale (1e-14, 1e-11) are below float's epsilon. */
+#include <float.h>
+#ifdef __FAST_MATH__
+#error "impactc's runtime needs IEEE arithmetic: -ffast-math removes its NaN and infinity tests"
+#endif
+#ifdef IC_SINGLE
+#include "impactc_float_math.h"
+typedef float ic_real;
+#define IC_EPS FLT_EPSILON
+#define IC_INF HUGE_VALF
+#define IC_SQRT_EPS 3.4526698e-4f /* sqrt(FLT_EPSILON) */
+#define IC_EPS23 2.4233828e-5f    /* FLT_EPSILON^(2/3) */
+/* the default tolerances of the SQP's residuals and of its QPs: stationarity at 3 sqrt(eps)
+ * (the dual residual of a float solve stalls near 1e-4 on the cart pendulum) */
+#define IC_TOL_STATIONARITY_DEFAULT 1e-3f
+#define IC_TOL_DEFAULT 1e-4f
+#define IC_QP_TOL_DEFAULT 1e-6f
+#define ic_pow powf
+#else
 #include <math.h>
+typedef double ic_real;
+#define IC_EPS DBL_EPSILON
+#define IC_INF HUGE_VAL
+#define IC_SQRT_EPS 1.4901161193847656e-8 /* sqrt(DBL_EPSILON) */
+#define IC_EPS23 3.6706604e-11            /* DBL_EPSILON^(2/3) */
+#define IC_TOL_STATIONARITY_DEFAULT 1e-8
+#define IC_TOL_DEFAULT 1e-8
+#define IC_QP_TOL_DEFAULT 1e-10
+#define ic_pow pow
+#endif
 
 /* The runtime's functions are static: internal to the controller's translation unit. Not
  * inline, which would have the compiler consider inlining all of them everywhere (twice the
@@ -23,49 +57,53 @@
 
 /* NaN-sticky maximum and minimum, inlined (libm's fmax is a call, and drops a NaN: a NaN
  * residual must fail its test against a tolerance) */
-IC_INLINE double ic_max(double a, double b) { return a > b || a != a ? a : b; }
-IC_INLINE double ic_min(double a, double b) { return a < b || a != a ? a : b; }
+IC_INLINE ic_real ic_max(ic_real a, ic_real b) { return a > b || a != a ? a : b; }
+IC_INLINE ic_real ic_min(ic_real a, ic_real b) { return a < b || a != a ? a : b; }
 
-#define IC_RANK_TOL 1e-11
-#define IC_CONSISTENCY_TOL 1e-8
+/* a direction of a pivot below this (relative) is rank deficient: 9e-12 in double */
+#define IC_RANK_TOL (IC_EPS23 / 4)
+/* constraint rows inconsistent beyond this (relative) are infeasible: 1.5e-8 in double */
+#define IC_CONSISTENCY_TOL IC_SQRT_EPS
+/* a Cholesky pivot below this, relative to its column's own size, is not positive: 1.4e-14 */
+#define IC_PIVOT_TOL (64 * IC_EPS)
 
 enum { IC_OK = 0, IC_NOT_CONVEX = 1, IC_INCONSISTENT = 2 };
 
 typedef struct {
   int nx, nu, nxn;   /* sizes of x_k and u_k, and of x_{k+1} (0 for the last stage) */
   /* the stage's data, set by the caller before factor (matrices) and solve (vectors) */
-  double *R, *S, *Q, *A, *B;          /* nu x nu, nu x nx, nx x nx, nxn x nx, nxn x nu;
+  ic_real *R, *S, *Q, *A, *B;          /* nu x nu, nu x nx, nx x nx, nxn x nx, nxn x nu;
                                        * B follows A in memory: [A B] is one nxn x (nx + nu) */
-  double *r, *q, *b;                  /* nu, nx, nxn */
+  ic_real *r, *q, *b;                  /* nu, nx, nxn */
   int ne;                             /* equality rows of this stage */
-  double *Eu, *Ex, *e;                /* ne x nu, ne x nx (leading dimension ld_rows), ne */
+  ic_real *Eu, *Ex, *e;                /* ne x nu, ne x nx (leading dimension ld_rows), ne */
   /* the factorization */
   int m, rank, mh, rank_h;            /* stacked rows, their rank in u, rows propagated */
   int box;                            /* every row fixes one control: the fast path */
-  double *Quu, *Qux, *K, *P, *Lyy;    /* nu x nu, nu x nx, nu x nx, nx x nx, (nu-rank)^2 */
-  double *Fu, *tau, *Qh, *X12;        /* QR of Gu' (nu x m), its reflectors, Q (nu x nu) */
-  double *H, *C3;                     /* the constraint-to-go (mh x nx), dependent rows */
+  ic_real *Quu, *Qux, *K, *P, *Lyy;    /* nu x nu, nu x nx, nu x nx, nx x nx, (nu-rank)^2 */
+  ic_real *Fu, *tau, *Qh, *X12;        /* QR of Gu' (nu x m), its reflectors, Q (nu x nu) */
+  ic_real *H, *C3;                     /* the constraint-to-go (mh x nx), dependent rows */
   int *perm, *perm_h;                 /* pivots of the QR of Gu' and of the propagated rows */
   /* the vectors of a solve */
-  double *k, *p, *h, *qu, *g, *hfull; /* nu, nx, mh, nu, m, m */
+  ic_real *k, *p, *h, *qu, *g, *hfull; /* nu, nx, mh, nu, m, m */
   /* the solution */
-  double *u, *x, *lam, *mu, *nu_h;    /* nu, nx, nx (costate of this stage's x), ne, mh */
+  ic_real *u, *x, *lam, *mu, *nu_h;    /* nu, nx, nx (costate of this stage's x), ne, mh */
 } ic_lq_stage;
 
 typedef struct {
   int N;
   int ld_rows;             /* leading dimension of Eu, Ex (the most rows a stage can have) */
   ic_lq_stage* stages;     /* N + 1 of them */
-  double* work;            /* scratch: at least 4 * (max m) + 4 * (max nx + max nu) doubles */
-  double* work_mat;        /* scratch: (max m) * (max nx + max nu) doubles */
+  ic_real* work;            /* scratch: at least 4 * (max m) + 4 * (max nx + max nu) doubles */
+  ic_real* work_mat;        /* scratch: (max m) * (max nx + max nu) doubles */
   /* the x_0 problem: minimize 1/2 x'P_0 x + p_0'x  s.t.  H_0 x + h_0 = 0 */
-  double *F0, *tau0, *Q0, *L0;   /* QR of H_0' (nx x mh), Q (nx x nx), chol of the rest */
+  ic_real *F0, *tau0, *Q0, *L0;   /* QR of H_0' (nx x mh), Q (nx x nx), chol of the rest */
   int *perm0;
   int rank0;
 } ic_lq;
 
 typedef struct {
-  double* d;
+  ic_real* d;
   int nd, capd;
   int* i;
   int ni, capi;
@@ -87,22 +125,22 @@ enum {
 
 typedef struct {
   int nx, nu, nxn, ng, nc;              /* nc = nu + nx + ng entries */
-  double *R, *S, *Q, *r, *q, *A, *B, *b;
-  double *lb, *ub;                      /* bounds of every entry: u's, x's, the rows' */
-  double *D, *C;                        /* the rows: ng x nu, ng x nx (leading dimension ng) */
+  ic_real *R, *S, *Q, *r, *q, *A, *B, *b;
+  ic_real *lb, *ub;                      /* bounds of every entry: u's, x's, the rows' */
+  ic_real *D, *C;                        /* the rows: ng x nu, ng x nx (leading dimension ng) */
   /* the solution: primal, the costate of x_k, the multiplier of every entry */
-  double *u, *x, *lam, *mu;
+  ic_real *u, *x, *lam, *mu;
   /* the interior point's per-entry state */
-  double *y;
+  ic_real *y;
   /* each entry's two sides (0: y - lb >= 0, 1: ub - y >= 0): slack t and multiplier z, and for
    * a soft entry its l1 slack s and the multiplier w of s >= 0; their steps; the residual */
-  double *t[2], *z[2], *s[2], *w[2], *dt[2], *dz[2], *ds[2], *dw[2], *res[2];
-  double *soft;                         /* the l1 weight of a soft entry (0: hard) */
-  double *wrk;
-  double *du, *dx, *dlam, *dnu, *nu_eq;
+  ic_real *t[2], *z[2], *s[2], *w[2], *dt[2], *dz[2], *ds[2], *dw[2], *res[2];
+  ic_real *soft;                         /* the l1 weight of a soft entry (0: hard) */
+  ic_real *wrk;
+  ic_real *du, *dx, *dlam, *dnu, *nu_eq;
   /* the recursion's own R, S, Q, r, q, b: the interior point's, with its barrier terms (an
    * active-set solve points the recursion at the QP's data instead, no copy) */
-  double *lq_R, *lq_S, *lq_Q, *lq_r, *lq_q, *lq_b;
+  ic_real *lq_R, *lq_S, *lq_Q, *lq_r, *lq_q, *lq_b;
   int *kind, *active;
 } ic_qp_stage;
 
@@ -112,7 +150,7 @@ typedef struct {
   ic_lq lq;
   /* options */
   int max_iter, max_active_set;
-  double tol;
+  ic_real tol;
   /* statistics of the last solve */
   int iterations, active_set_iterations, used_ipm;
   int verified;            /* the solution is the active set's, its factorization positive
@@ -133,16 +171,16 @@ typedef struct {
  *   now()                                          seconds of a monotonic clock; NULL: none */
 typedef struct {
   void* ctx;
-  void (*parameters)(void* ctx, int k, const double* p, double* ps);
-  int (*bounds)(void* ctx, int k, const double* ps, double* lbx, double* ubx, double* lbu,
-                double* ubu, double* lg, double* ug);
-  int (*eval)(void* ctx, int k, const double* x, const double* u, const double* ps, double* F,
-              double* l, double* g);
-  int (*linearize)(void* ctx, int k, const double* x, const double* u, const double* ps,
-                   ic_qp_stage* qs, double* F, double* l, double* g);
-  int (*hessian)(void* ctx, int k, const double* x, const double* u, const double* ps,
-                 const double* lam, const double* mu_g, double sigma, ic_qp_stage* qs);
-  double (*now)(void);
+  void (*parameters)(void* ctx, int k, const ic_real* p, ic_real* ps);
+  int (*bounds)(void* ctx, int k, const ic_real* ps, ic_real* lbx, ic_real* ubx, ic_real* lbu,
+                ic_real* ubu, ic_real* lg, ic_real* ug);
+  int (*eval)(void* ctx, int k, const ic_real* x, const ic_real* u, const ic_real* ps, ic_real* F,
+              ic_real* l, ic_real* g);
+  int (*linearize)(void* ctx, int k, const ic_real* x, const ic_real* u, const ic_real* ps,
+                   ic_qp_stage* qs, ic_real* F, ic_real* l, ic_real* g);
+  int (*hessian)(void* ctx, int k, const ic_real* x, const ic_real* u, const ic_real* ps,
+                 const ic_real* lam, const ic_real* mu_g, ic_real sigma, ic_qp_stage* qs);
+  ic_real (*now)(void);
 } ic_ocp;
 
 #define IC_FILTER_SIZE 32
@@ -169,16 +207,16 @@ enum {
   X(x_unit, nx) X(u_unit, nu)            /* the physical size of one unit of each entry */
 
 typedef struct {
-  double l, l_try;               /* the cost at the iterate, at the trial */
-#define IC_SQP_STAGE_POINTER(name, size) double* name;
+  ic_real l, l_try;               /* the cost at the iterate, at the trial */
+#define IC_SQP_STAGE_POINTER(name, size) ic_real* name;
   IC_SQP_STAGE_ARRAYS(IC_SQP_STAGE_POINTER, 0, 0, 0, 0, 0)
 #undef IC_SQP_STAGE_POINTER
 } ic_sqp_stage;
 
 typedef struct {
-  double tol_stationarity, tol_feasibility, tol_complementarity;
+  ic_real tol_stationarity, tol_feasibility, tol_complementarity;
   int max_iter;
-  double max_time;         /* seconds; 0: no limit */
+  ic_real max_time;         /* seconds; 0: no limit */
   int rti;                 /* one QP per solve, no line search */
   int hessian;             /* 1: exact (regularized where indefinite), 0: Gauss-Newton */
   int shift;               /* a hot start shifts the trajectory by one stage */
@@ -190,8 +228,8 @@ typedef struct {
   /* how often the globalization's mechanisms acted: feasibility restorations, accepted
    * second-order corrections, watchdogs started, QPs solved l1-elastically */
   int restorations, corrections, watchdogs, elastic;
-  double objective, primal, dual, complementarity, regularization;
-  double time_derivatives, time_qp, time_globalization;
+  ic_real objective, primal, dual, complementarity, regularization;
+  ic_real time_derivatives, time_qp, time_globalization;
 } ic_sqp_stats;
 
 typedef struct {
@@ -201,20 +239,20 @@ typedef struct {
   ic_qp qp;
   ic_sqp_options options;
   ic_sqp_stats stats;
-  double multiplier_max, reg_last, last_alpha;  /* the largest multiplier of this solve */
-  double objective_scale;  /* the cost is multiplied by it (its gradient's size at the start) */
+  ic_real multiplier_max, reg_last, last_alpha;  /* the largest multiplier of this solve */
+  ic_real objective_scale;  /* the cost is multiplied by it (its gradient's size at the start) */
   int have_good, warm_qp, last_qp_status;
   int (*print)(const char* format, ...);  /* where print_level sends its lines (or NULL) */
   int elastic;             /* the last step's QP was solved in the elastic mode */
   /* the filter of the line search: (infeasibility, objective) pairs no iterate may be worse
    * than in both; the largest infeasibility allowed, and below theta_min the objective may
    * lead (an f-type step) */
-  double filter_theta[IC_FILTER_SIZE], filter_phi[IC_FILTER_SIZE], theta_max, theta_min;
+  ic_real filter_theta[IC_FILTER_SIZE], filter_phi[IC_FILTER_SIZE], theta_max, theta_min;
   int filter_size;
   /* the watchdog: after `shortened` steps shorter than 1 in a row, full steps are taken for
    * a few iterations (watchdog > 0 counts them), judged against the iterate kept in *_ref */
   int shortened, watchdog;
-  double watchdog_theta, watchdog_phi, watchdog_slope;
+  ic_real watchdog_theta, watchdog_phi, watchdog_slope;
   char mark;               /* how the last step was taken, for print_level 1 */
 } ic_sqp;
 

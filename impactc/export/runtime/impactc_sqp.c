@@ -29,13 +29,13 @@
 
 IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp);
 
-IC_INLINE int ic_all_finite(int n, const double* v) {
+IC_INLINE int ic_all_finite(int n, const ic_real* v) {
   int i;
   for (i = 0; i < n; ++i) if (!(v[i] - v[i] == 0.0)) return 0;
   return 1;
 }
 
-IC_STATIC double ic_sqp_now(const ic_sqp* sqp) {
+IC_STATIC ic_real ic_sqp_now(const ic_sqp* sqp) {
   return sqp->ocp.now ? sqp->ocp.now() : 0.0;
 }
 
@@ -50,7 +50,7 @@ IC_STATIC void ic_sqp_project(ic_sqp* sqp) {
   }
 }
 
-IC_API int ic_sqp_load(ic_sqp* sqp, const double* p) {
+IC_API int ic_sqp_load(ic_sqp* sqp, const ic_real* p) {
   int k;
   const ic_ocp* o = &sqp->ocp;
   for (k = 0; k <= sqp->N; ++k) {
@@ -65,7 +65,7 @@ IC_API int ic_sqp_load(ic_sqp* sqp, const double* p) {
 /* Linearize every stage at the iterate: values and first derivatives (the cost scaled) */
 IC_STATIC int ic_sqp_linearize(ic_sqp* sqp) {
   int k, i;
-  double t0 = ic_sqp_now(sqp), sf = sqp->objective_scale;
+  ic_real t0 = ic_sqp_now(sqp), sf = sqp->objective_scale;
   const ic_ocp* o = &sqp->ocp;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
@@ -82,7 +82,7 @@ IC_STATIC int ic_sqp_linearize(ic_sqp* sqp) {
 /* The Hessian of every stage at the iterate, with the current multipliers */
 IC_STATIC int ic_sqp_hessian(ic_sqp* sqp) {
   int k;
-  double t0 = ic_sqp_now(sqp);
+  ic_real t0 = ic_sqp_now(sqp);
   const ic_ocp* o = &sqp->ocp;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
@@ -124,18 +124,18 @@ IC_STATIC void ic_sqp_qp_vectors(ic_sqp* sqp) {
 }
 
 /* a nonnegative distance to a bound, 0 within the bound's rounding */
-IC_INLINE double ic_gap(double distance, double bound) {
-  return distance > 4e-16 * (1.0 + fabs(bound)) ? distance : 0.0;
+IC_INLINE ic_real ic_gap(ic_real distance, ic_real bound) {
+  return distance > 2 * IC_EPS * (1.0 + fabs(bound)) ? distance : 0.0;
 }
 
 /* the violation of a value against its bounds */
-IC_INLINE double ic_violation(double v, double lo, double hi) {
+IC_INLINE ic_real ic_violation(ic_real v, ic_real lo, ic_real hi) {
   return v < lo ? lo - v : (v > hi ? v - hi : 0.0);
 }
 
 /* an entry's value, bounds and physical unit: c < nu a control, then the states, then rows */
-IC_STATIC void ic_sqp_entry(const ic_sqp_stage* s, const ic_qp_stage* q, int c, double* v,
-                            double* lo, double* hi, double* unit) {
+IC_STATIC void ic_sqp_entry(const ic_sqp_stage* s, const ic_qp_stage* q, int c, ic_real* v,
+                            ic_real* lo, ic_real* hi, ic_real* unit) {
   if (c < q->nu) {
     *v = s->u[c], *lo = s->lbu[c], *hi = s->ubu[c], *unit = s->u_unit[c];
   } else if (c < q->nu + q->nx) {
@@ -154,13 +154,13 @@ IC_STATIC void ic_sqp_entry(const ic_sqp_stage* s, const ic_qp_stage* q, int c, 
  * objective's scaling is undone: the residuals are of the problem as the glue gives it. */
 IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
   int k, i, j, n_mult = 0;
-  double primal = 0.0, comp = 0.0, dual = 0.0, dual_unit = 0.0, mult = 0.0, mult_unit = 0.0;
-  double sf = sqp->objective_scale, s_d, s_d_unit;
+  ic_real primal = 0.0, comp = 0.0, dual = 0.0, dual_unit = 0.0, mult = 0.0, mult_unit = 0.0;
+  ic_real sf = sqp->objective_scale, s_d, s_d_unit;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
-    double* gu = q->wrk;          /* the stationarity residual, u then x */
-    double* gx = q->wrk + q->nu;
+    ic_real* gu = q->wrk;          /* the stationarity residual, u then x */
+    ic_real* gx = q->wrk + q->nu;
     ic_copy(q->nu, q->r, gu);
     ic_copy(q->nx, q->q, gx);
     if (k < sqp->N) {
@@ -168,7 +168,7 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
       ic_gemv_t(q->nxn, q->nu, 1.0, q->B, q->nxn, s->lam, 1.0, gu);
       ic_gemv_t(q->nxn, q->nx, 1.0, q->A, q->nxn, s->lam, 1.0, gx);
       for (i = 0; i < q->nxn; ++i, ++n_mult) {
-        double gap = fabs(s->F[i] - n->x[i]);
+        ic_real gap = fabs(s->F[i] - n->x[i]);
         primal = ic_max(primal, ic_max(gap, gap * n->x_unit[i]));
         mult += fabs(s->lam[i]);
         mult_unit += fabs(s->lam[i]) / n->x_unit[i];
@@ -181,7 +181,7 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
     for (i = 0; i < q->nu; ++i) gu[i] += s->mu[i];
     for (i = 0; i < q->nx; ++i) gx[i] += s->mu[q->nu + i];
     for (j = 0; j < q->ng; ++j) {
-      double mj = s->mu[q->nu + q->nx + j];
+      ic_real mj = s->mu[q->nu + q->nx + j];
       for (i = 0; i < q->nu; ++i) gu[i] += q->D[j + i * q->ng] * mj;
       for (i = 0; i < q->nx; ++i) gx[i] += q->C[j + i * q->ng] * mj;
     }
@@ -196,7 +196,7 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
     /* feasibility, and complementarity: a multiplier times the distance to the bound it
      * pushes against (the same in either units) */
     for (i = 0; i < q->nc; ++i, ++n_mult) {
-      double m = s->mu[i], v, lo, hi, unit, violation;
+      ic_real m = s->mu[i], v, lo, hi, unit, violation;
       ic_sqp_entry(s, q, i, &v, &lo, &hi, &unit);
       violation = ic_violation(v, lo, hi);
       primal = ic_max(primal, ic_max(violation, violation * unit));
@@ -204,8 +204,8 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
       mult_unit += fabs(m) / unit;
       /* a distance below the bound's own rounding (an iterate on its bound, up to the last
        * bit) is none: with a large multiplier it would otherwise stall the test */
-      if (m > 0) comp = ic_max(comp, hi < HUGE_VAL ? m * ic_gap(hi - v, hi) : m);
-      if (m < 0) comp = ic_max(comp, lo > -HUGE_VAL ? -m * ic_gap(v - lo, lo) : -m);
+      if (m > 0) comp = ic_max(comp, hi < IC_INF ? m * ic_gap(hi - v, hi) : m);
+      if (m < 0) comp = ic_max(comp, lo > -IC_INF ? -m * ic_gap(v - lo, lo) : -m);
     }
   }
   /* the multipliers and the stationarity in the objective's own scale */
@@ -232,7 +232,7 @@ IC_STATIC void ic_qp_dump(const ic_qp* qp, int (*print)(const char* format, ...)
   for (k = 0; k <= qp->N; ++k) print("%d ", qp->stages[k].ng);
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
-    const double* parts[12];
+    const ic_real* parts[12];
     int sizes[12], p;
     parts[0] = s->R; sizes[0] = s->nu * s->nu;
     parts[1] = s->S; sizes[1] = s->nu * s->nx;
@@ -256,13 +256,13 @@ IC_STATIC void ic_qp_dump(const ic_qp* qp, int (*print)(const char* format, ...)
 /* The step's curvature d'Hd (H as the QP has it, regularization included), and the same with
  * H's diagonal magnitudes alone: a size of the curvature that any scaling of the variables
  * keeps. */
-IC_STATIC double ic_sqp_curvature(const ic_sqp* sqp, double* diagonal) {
+IC_STATIC ic_real ic_sqp_curvature(const ic_sqp* sqp, ic_real* diagonal) {
   int k, i;
-  double c = 0.0;
+  ic_real c = 0.0;
   *diagonal = 0.0;
   for (k = 0; k <= sqp->N; ++k) {
     const ic_qp_stage* q = &sqp->qp.stages[k];
-    double* t = sqp->qp.stages[k].wrk;  /* [R S; S' Q] [du; dx] */
+    ic_real* t = sqp->qp.stages[k].wrk;  /* [R S; S' Q] [du; dx] */
     ic_gemv_n(q->nu, q->nu, 1.0, q->R, q->nu, q->u, 0.0, t);
     ic_gemv_n(q->nu, q->nx, 1.0, q->S, q->nu, q->x, 1.0, t);
     ic_gemv_t(q->nu, q->nx, 1.0, q->S, q->nu, q->u, 0.0, t + q->nu);
@@ -276,7 +276,7 @@ IC_STATIC double ic_sqp_curvature(const ic_sqp* sqp, double* diagonal) {
 
 /* The elastic mode: every entry but u's bounds and x_0's equalities soft, with weight (or
  * hard again with weight 0). */
-IC_STATIC void ic_sqp_elastic(ic_sqp* sqp, double weight) {
+IC_STATIC void ic_sqp_elastic(ic_sqp* sqp, ic_real weight) {
   int k, c;
   for (k = 0; k <= sqp->N; ++k) {
     ic_qp_stage* q = &sqp->qp.stages[k];
@@ -288,7 +288,7 @@ IC_STATIC void ic_sqp_elastic(ic_sqp* sqp, double weight) {
 }
 
 /* H += delta I on every stage */
-IC_STATIC void ic_sqp_shift_hessian(ic_sqp* sqp, double delta) {
+IC_STATIC void ic_sqp_shift_hessian(ic_sqp* sqp, ic_real delta) {
   int k, i;
   for (k = 0; k <= sqp->N; ++k) {
     ic_qp_stage* q = &sqp->qp.stages[k];
@@ -312,9 +312,9 @@ IC_STATIC void ic_sqp_shift_hessian(ic_sqp* sqp, double delta) {
  * with a weight above the multipliers seen so far. */
 IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
   int status, elastic = 0;
-  double t0 = ic_sqp_now(sqp), reg = 0.0;
+  ic_real t0 = ic_sqp_now(sqp), reg = 0.0;
   for (;;) {
-    double diagonal, curvature;
+    ic_real diagonal, curvature;
     if (sqp->options.print_level > 2 && sqp->print) ic_qp_dump(&sqp->qp, sqp->print);
     status = ic_qp_solve(&sqp->qp, sqp->warm_qp);
     sqp->stats.qp_iterations += sqp->qp.iterations + sqp->qp.active_set_iterations;
@@ -323,13 +323,13 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
                  status, reg, sqp->qp.any_soft ? ", elastic" : "", sqp->qp.iterations,
                  sqp->qp.active_set_iterations, ic_qp_stationarity(&sqp->qp));
     }
-    if (status == IC_QP_MAX_ITER && !(ic_qp_stationarity(&sqp->qp) <= 1e-6)) {
+    if (status == IC_QP_MAX_ITER && !(ic_qp_stationarity(&sqp->qp) <= 64 * IC_SQRT_EPS)) {
       /* no usable step: a QP at the edge of infeasibility, as the elastic mode handles */
       status = IC_QP_INFEASIBLE;
     }
     if (status == IC_QP_SOLVED || status == IC_QP_MAX_ITER) {
       curvature = ic_sqp_curvature(sqp, &diagonal);
-      if (sqp->qp.verified || sqp->options.rti || curvature >= -1e-10 * diagonal) break;
+      if (sqp->qp.verified || sqp->options.rti || curvature >= -4 * IC_EPS23 * diagonal) break;
     } else if (status == IC_QP_INFEASIBLE && !elastic) {
       elastic = 1;
       ++sqp->stats.elastic;
@@ -339,7 +339,7 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
       break;
     }
     {
-      double next = reg > 0.0 ? (sqp->reg_last > 0.0 ? IC_REG_UP : IC_REG_UP_FIRST) * reg :
+      ic_real next = reg > 0.0 ? (sqp->reg_last > 0.0 ? IC_REG_UP : IC_REG_UP_FIRST) * reg :
                     sqp->reg_last > 0.0 ? ic_max(IC_REG_MIN, IC_REG_DOWN * sqp->reg_last) :
                     IC_REG_FIRST;
       if (next > IC_REG_MAX) {
@@ -362,18 +362,18 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
 
 /* the infeasibility theta = |gaps|_1 + the rows' and the states' bounds' violations, and the
  * (scaled) objective *cost, at the iterate or at the trial */
-IC_STATIC double ic_sqp_infeasibility(const ic_sqp* sqp, int trial, double* cost) {
+IC_STATIC ic_real ic_sqp_infeasibility(const ic_sqp* sqp, int trial, ic_real* cost) {
   int k, i;
-  double f = 0.0, theta = 0.0;
+  ic_real f = 0.0, theta = 0.0;
   for (k = 0; k <= sqp->N; ++k) {
     const ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
-    const double* F = trial ? s->F_try : s->F;
-    const double* g = trial ? s->g_try : s->g;
-    const double* x = trial ? s->x_try : s->x;
+    const ic_real* F = trial ? s->F_try : s->F;
+    const ic_real* g = trial ? s->g_try : s->g;
+    const ic_real* x = trial ? s->x_try : s->x;
     f += trial ? s->l_try : s->l;
     if (k < sqp->N) {
-      const double* xn = trial ? sqp->stages[k + 1].x_try : sqp->stages[k + 1].x;
+      const ic_real* xn = trial ? sqp->stages[k + 1].x_try : sqp->stages[k + 1].x;
       for (i = 0; i < q->nxn; ++i) theta += fabs(F[i] - xn[i]);
     }
     for (i = 0; i < q->ng; ++i) theta += ic_violation(g[i], s->lg[i], s->ug[i]);
@@ -384,7 +384,7 @@ IC_STATIC double ic_sqp_infeasibility(const ic_sqp* sqp, int trial, double* cost
 }
 
 /* the trial point w + alpha d, evaluated */
-IC_STATIC int ic_sqp_evaluate_trial(ic_sqp* sqp, double alpha) {
+IC_STATIC int ic_sqp_evaluate_trial(ic_sqp* sqp, ic_real alpha) {
   int k, i;
   const ic_ocp* o = &sqp->ocp;
   for (k = 0; k <= sqp->N; ++k) {
@@ -405,7 +405,7 @@ IC_STATIC int ic_sqp_evaluate_trial(ic_sqp* sqp, double alpha) {
 /* Accept the trial point (a step of length alpha): the multipliers move as far towards the
  * QP's (which are full multipliers, not steps). An elastic QP's are its penalty's weight where
  * an entry was violated, not the problem's: after its step they start again from zero. */
-IC_STATIC void ic_sqp_accept(ic_sqp* sqp, double alpha) {
+IC_STATIC void ic_sqp_accept(ic_sqp* sqp, ic_real alpha) {
   int k, i;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
@@ -418,7 +418,7 @@ IC_STATIC void ic_sqp_accept(ic_sqp* sqp, double alpha) {
       continue;
     }
     if (k < sqp->N) {
-      const double* lam_qp = sqp->qp.stages[k + 1].lam;
+      const ic_real* lam_qp = sqp->qp.stages[k + 1].lam;
       for (i = 0; i < q->nxn; ++i) s->lam[i] += alpha * (lam_qp[i] - s->lam[i]);
     }
     for (i = 0; i < q->nc; ++i) s->mu[i] += alpha * (q->mu[i] - s->mu[i]);
@@ -483,7 +483,7 @@ IC_STATIC int ic_sqp_correction_qp(ic_sqp* sqp) {
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
-    double* Jd = q->wrk;
+    ic_real* Jd = q->wrk;
     if (k < sqp->N) {
       ic_qp_stage* qn = &sqp->qp.stages[k + 1];
       const ic_sqp_stage* n = &sqp->stages[k + 1];
@@ -495,7 +495,7 @@ IC_STATIC int ic_sqp_correction_qp(ic_sqp* sqp) {
     ic_gemv_n(q->ng, q->nx, 1.0, q->C, q->ng, q->x, 0.0, Jd);
     ic_gemv_n(q->ng, q->nu, 1.0, q->D, q->ng, q->u, 1.0, Jd);
     for (i = 0; i < q->ng; ++i) {
-      double g = s->g_try[i] - Jd[i];
+      ic_real g = s->g_try[i] - Jd[i];
       q->lb[q->nu + q->nx + i] = s->lg[i] - g;
       q->ub[q->nu + q->nx + i] = s->lg[i] == s->ug[i] ? s->lg[i] - g : s->ug[i] - g;
     }
@@ -514,14 +514,14 @@ IC_STATIC int ic_sqp_correction_qp(ic_sqp* sqp) {
 #define IC_S_THETA 1.1
 #define IC_S_PHI 2.3
 #define IC_DELTA 1.0
-#define IC_ALPHA_FLOOR 1e-12  /* where alpha_min is 0: a feasible point */
+#define IC_ALPHA_FLOOR (IC_EPS23 / 32)  /* where alpha_min is 0 (a feasible point): 1e-12 */
 #define IC_SOC_MAX 4
 #define IC_KAPPA_SOC 0.99
 #define IC_WATCHDOG_TRIGGER 3
 #define IC_WATCHDOG_TRIALS 5
 #define IC_WATCHDOG_GROWTH 1e3
 
-IC_STATIC int ic_sqp_filter_accepts(const ic_sqp* sqp, double theta, double phi) {
+IC_STATIC int ic_sqp_filter_accepts(const ic_sqp* sqp, ic_real theta, ic_real phi) {
   int i;
   if (!(theta == theta && phi == phi) || theta > sqp->theta_max) return 0;
   for (i = 0; i < sqp->filter_size; ++i) {
@@ -530,7 +530,7 @@ IC_STATIC int ic_sqp_filter_accepts(const ic_sqp* sqp, double theta, double phi)
   return 1;
 }
 
-IC_STATIC void ic_sqp_filter_add(ic_sqp* sqp, double theta, double phi) {
+IC_STATIC void ic_sqp_filter_add(ic_sqp* sqp, ic_real theta, ic_real phi) {
   int i, j = 0;
   /* drop the entries the new one dominates, then add it (the oldest goes when full) */
   for (i = 0; i < sqp->filter_size; ++i) {
@@ -555,33 +555,33 @@ IC_STATIC void ic_sqp_filter_add(ic_sqp* sqp, double theta, double phi) {
 /* Is the trial (theta_try, phi_try) a step of length alpha from (theta, phi) with the
  * objective's slope along the step that the filter accepts? *f_type: it was judged by the
  * objective alone (Armijo), so that the filter is not augmented. */
-IC_STATIC int ic_sqp_acceptable(const ic_sqp* sqp, double theta, double phi, double slope,
-                                double alpha, double theta_try, double phi_try, int* f_type) {
+IC_STATIC int ic_sqp_acceptable(const ic_sqp* sqp, ic_real theta, ic_real phi, ic_real slope,
+                                ic_real alpha, ic_real theta_try, ic_real phi_try, int* f_type) {
   *f_type = theta <= sqp->theta_min && slope < 0 &&
-            alpha * pow(-slope, IC_S_PHI) > IC_DELTA * pow(theta, IC_S_THETA);
+            alpha * ic_pow(-slope, IC_S_PHI) > IC_DELTA * ic_pow(theta, IC_S_THETA);
   if (!ic_sqp_filter_accepts(sqp, theta_try, phi_try)) return 0;
   if (*f_type) return phi_try <= phi + IC_ETA * alpha * slope;
   if (theta_try <= (1 - IC_GAMMA_THETA) * theta || phi_try <= phi - IC_GAMMA_PHI * theta)
     return 1;
   /* flat: feasible, and nothing left to decrease */
-  return theta == 0.0 && theta_try == 0.0 && fabs(phi_try - phi) <= 1e-14 * (1.0 + fabs(phi));
+  return theta == 0.0 && theta_try == 0.0 && fabs(phi_try - phi) <= 64 * IC_EPS * (1.0 + fabs(phi));
 }
 
 /* the shortest step the line search tries before it calls a restoration (Ipopt's) */
-IC_STATIC double ic_sqp_alpha_min(const ic_sqp* sqp, double theta, double slope) {
-  double a = IC_GAMMA_THETA;
+IC_STATIC ic_real ic_sqp_alpha_min(const ic_sqp* sqp, ic_real theta, ic_real slope) {
+  ic_real a = IC_GAMMA_THETA;
   if (slope < 0) {
     a = ic_min(a, IC_GAMMA_PHI * theta / -slope);
     if (theta <= sqp->theta_min)
-      a = ic_min(a, IC_DELTA * pow(theta, IC_S_THETA) / pow(-slope, IC_S_PHI));
+      a = ic_min(a, IC_DELTA * ic_pow(theta, IC_S_THETA) / ic_pow(-slope, IC_S_PHI));
   }
   return IC_GAMMA_ALPHA * a;
 }
 
 /* the objective's directional derivative along the QP's step, and the largest multiplier */
-IC_STATIC double ic_sqp_slope(ic_sqp* sqp) {
+IC_STATIC ic_real ic_sqp_slope(ic_sqp* sqp) {
   int k;
-  double slope = 0.0;
+  ic_real slope = 0.0;
   for (k = 0; k <= sqp->N; ++k) {
     const ic_qp_stage* q = &sqp->qp.stages[k];
     slope += ic_dot(q->nu, q->r, q->u) + ic_dot(q->nx, q->q, q->x);
@@ -592,8 +592,8 @@ IC_STATIC double ic_sqp_slope(ic_sqp* sqp) {
   return slope;
 }
 
-IC_STATIC void ic_sqp_trace(const ic_sqp* sqp, double alpha, const char* kind, double theta_try,
-                            double phi_try, double theta, double phi, double slope, int accept) {
+IC_STATIC void ic_sqp_trace(const ic_sqp* sqp, ic_real alpha, const char* kind, ic_real theta_try,
+                            ic_real phi_try, ic_real theta, ic_real phi, ic_real slope, int accept) {
   if (sqp->options.print_level > 1 && sqp->print) {
     sqp->print("     alpha %.3e%s: theta %.6e objective %.10e (at the iterate %.6e %.10e, "
                "slope %.3e) %s\n", alpha, kind, theta_try, phi_try, theta, phi, slope,
@@ -603,10 +603,10 @@ IC_STATIC void ic_sqp_trace(const ic_sqp* sqp, double alpha, const char* kind, d
 
 /* Up to IC_SOC_MAX second-order corrections of the rejected full step; 1 if one of them is
  * accepted (its trial is in the stages then), else 0 with the QP's step as it was. */
-IC_STATIC int ic_sqp_corrections(ic_sqp* sqp, double theta, double phi, double slope,
-                                 double theta_try, int* f_type) {
+IC_STATIC int ic_sqp_corrections(ic_sqp* sqp, ic_real theta, ic_real phi, ic_real slope,
+                                 ic_real theta_try, int* f_type) {
   int p;
-  double previous = theta_try, phi_try;
+  ic_real previous = theta_try, phi_try;
   ic_sqp_keep_step(sqp, 1);
   for (p = 0; p < IC_SOC_MAX; ++p) {
     int accept;
@@ -625,7 +625,7 @@ IC_STATIC int ic_sqp_corrections(ic_sqp* sqp, double theta, double phi, double s
 }
 
 /* One accepted step: the filter augmented after an h-type step, the iterate moved */
-IC_STATIC void ic_sqp_take(ic_sqp* sqp, double alpha, int f_type, double theta, double phi) {
+IC_STATIC void ic_sqp_take(ic_sqp* sqp, ic_real alpha, int f_type, ic_real theta, ic_real phi) {
   if (!f_type) ic_sqp_filter_add(sqp, (1 - IC_GAMMA_THETA) * theta, phi - IC_GAMMA_PHI * theta);
   ic_sqp_accept(sqp, alpha);
   sqp->last_alpha = alpha;
@@ -635,10 +635,10 @@ IC_STATIC void ic_sqp_take(ic_sqp* sqp, double alpha, int f_type, double theta, 
 /* The filter line search: backtracking from the full step (second-order corrections of a
  * rejected full step first), until a trial is acceptable; IC_SQP_LINE_SEARCH below the
  * shortest step, where a restoration takes over. */
-IC_STATIC int ic_sqp_backtrack(ic_sqp* sqp, double theta, double phi, double slope) {
-  double alpha = 1.0, alpha_min = ic_sqp_alpha_min(sqp, theta, slope);
+IC_STATIC int ic_sqp_backtrack(ic_sqp* sqp, ic_real theta, ic_real phi, ic_real slope) {
+  ic_real alpha = 1.0, alpha_min = ic_sqp_alpha_min(sqp, theta, slope);
   for (;;) {
-    double phi_try, theta_try;
+    ic_real phi_try, theta_try;
     int f_type, accept;
     if (ic_sqp_evaluate_trial(sqp, alpha) != IC_SQP_SOLVED) return IC_SQP_ERROR;
     theta_try = ic_sqp_infeasibility(sqp, 1, &phi_try);
@@ -660,7 +660,7 @@ IC_STATIC int ic_sqp_backtrack(ic_sqp* sqp, double theta, double phi, double slo
 /* May the watchdog go to a trial point it does not accept: finite, and its infeasibility
  * within IC_WATCHDOG_GROWTH of where it started? (Full steps through a strongly nonlinear
  * problem can run far away: then the watchdog gives up early.) */
-IC_STATIC int ic_sqp_watchdog_may(const ic_sqp* sqp, double theta_try, double phi_try) {
+IC_STATIC int ic_sqp_watchdog_may(const ic_sqp* sqp, ic_real theta_try, ic_real phi_try) {
   return theta_try <= IC_WATCHDOG_GROWTH * ic_max(sqp->watchdog_theta, sqp->theta_min) &&
          phi_try - phi_try == 0.0;
 }
@@ -678,8 +678,8 @@ IC_STATIC int ic_sqp_watchdog_back(ic_sqp* sqp) {
 }
 
 /* the full step's trial, evaluated: is it a point the watchdog may start with? */
-IC_STATIC int ic_sqp_full_step_finite(ic_sqp* sqp, double theta) {
-  double phi_try, theta_try;
+IC_STATIC int ic_sqp_full_step_finite(ic_sqp* sqp, ic_real theta) {
+  ic_real phi_try, theta_try;
   if (ic_sqp_evaluate_trial(sqp, 1.0) != IC_SQP_SOLVED) return 0;
   theta_try = ic_sqp_infeasibility(sqp, 1, &phi_try);
   return theta_try <= IC_WATCHDOG_GROWTH * ic_max(theta, sqp->theta_min) &&
@@ -692,11 +692,11 @@ IC_STATIC int ic_sqp_full_step_finite(ic_sqp* sqp, double theta) {
  * if none is, back there, and a normal line search from it. */
 IC_STATIC int ic_sqp_line_search(ic_sqp* sqp) {
   int status = IC_SQP_SOLVED;
-  double t0 = ic_sqp_now(sqp), phi, theta, slope = ic_sqp_slope(sqp);
+  ic_real t0 = ic_sqp_now(sqp), phi, theta, slope = ic_sqp_slope(sqp);
   theta = ic_sqp_infeasibility(sqp, 0, &phi);
   sqp->mark = ' ';
   if (sqp->watchdog > 0) {
-    double phi_try, theta_try;
+    ic_real phi_try, theta_try;
     int f_type, accept;
     if (ic_sqp_evaluate_trial(sqp, 1.0) != IC_SQP_SOLVED) return IC_SQP_ERROR;
     theta_try = ic_sqp_infeasibility(sqp, 1, &phi_try);
@@ -808,7 +808,7 @@ IC_API void ic_sqp_reset_multipliers(ic_sqp* sqp) {
 /* The trial of a restoration step: the controls (and x_0) moved by alpha times the QP's step,
  * the states simulated from them, x_{k+1} = F(x_k, u_k), so that every gap is zero; theta is
  * then the rows' and the states' bounds' violations alone. */
-IC_STATIC int ic_sqp_simulate_trial(ic_sqp* sqp, double alpha) {
+IC_STATIC int ic_sqp_simulate_trial(ic_sqp* sqp, ic_real alpha) {
   int k, i;
   const ic_ocp* o = &sqp->ocp;
   for (k = 0; k <= sqp->N; ++k) {
@@ -831,7 +831,7 @@ IC_STATIC int ic_sqp_simulate_trial(ic_sqp* sqp, double alpha) {
  * state bound l1-soft with weight rho, and zeta/2 |D (w + d - w_R)|^2 for the objective, with
  * D = 1 / max(1, |w_R|) (Ipopt's). It always has a solution: the dynamics from x_0 take any
  * control within its bounds. */
-IC_STATIC int ic_sqp_restoration_qp(ic_sqp* sqp, double zeta) {
+IC_STATIC int ic_sqp_restoration_qp(ic_sqp* sqp, ic_real zeta) {
   int k, i, status;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
@@ -840,12 +840,12 @@ IC_STATIC int ic_sqp_restoration_qp(ic_sqp* sqp, double zeta) {
     ic_fill(q->nu * q->nx, 0.0, q->S);
     ic_fill(q->nx * q->nx, 0.0, q->Q);
     for (i = 0; i < q->nu; ++i) {
-      double d = 1.0 / ic_max(1.0, fabs(s->u_ref[i]));
+      ic_real d = 1.0 / ic_max(1.0, fabs(s->u_ref[i]));
       q->R[i + i * q->nu] = zeta * d * d;
       q->r[i] = zeta * d * d * (s->u[i] - s->u_ref[i]);
     }
     for (i = 0; i < q->nx; ++i) {
-      double d = 1.0 / ic_max(1.0, fabs(s->x_ref[i]));
+      ic_real d = 1.0 / ic_max(1.0, fabs(s->x_ref[i]));
       q->Q[i + i * q->nx] = zeta * d * d;
       q->q[i] = zeta * d * d * (s->x[i] - s->x_ref[i]);
     }
@@ -860,16 +860,16 @@ IC_STATIC int ic_sqp_restoration_qp(ic_sqp* sqp, double zeta) {
 
 /* the rows' and states' violations of the linearization after the QP's step (the gaps' are
  * zero: the QP keeps them) */
-IC_STATIC double ic_sqp_linear_violation(const ic_sqp* sqp) {
+IC_STATIC ic_real ic_sqp_linear_violation(const ic_sqp* sqp) {
   int k, i;
-  double theta = 0.0;
+  ic_real theta = 0.0;
   for (k = 0; k <= sqp->N; ++k) {
     const ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
     for (i = 0; i < q->nx; ++i)
       theta += ic_violation(s->x[i] + q->x[i], s->lbx[i], s->ubx[i]);
     for (i = 0; i < q->ng; ++i) {
-      double v = s->g[i] + ic_entry_value(q, q->nu + q->nx + i, q->u, q->x);
+      ic_real v = s->g[i] + ic_entry_value(q, q->nu + q->nx + i, q->u, q->x);
       theta += ic_violation(v, s->lg[i], s->ug[i]);
     }
   }
@@ -877,20 +877,20 @@ IC_STATIC double ic_sqp_linear_violation(const ic_sqp* sqp) {
 }
 
 /* zeta/2 |D (w - w_R)|^2 at the iterate or at the trial */
-IC_STATIC double ic_sqp_proximity(const ic_sqp* sqp, int trial, double zeta) {
+IC_STATIC ic_real ic_sqp_proximity(const ic_sqp* sqp, int trial, ic_real zeta) {
   int k, i;
-  double sum = 0.0;
+  ic_real sum = 0.0;
   for (k = 0; k <= sqp->N; ++k) {
     const ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
-    const double* x = trial ? s->x_try : s->x;
-    const double* u = trial ? s->u_try : s->u;
+    const ic_real* x = trial ? s->x_try : s->x;
+    const ic_real* u = trial ? s->u_try : s->u;
     for (i = 0; i < q->nu; ++i) {
-      double d = (u[i] - s->u_ref[i]) / ic_max(1.0, fabs(s->u_ref[i]));
+      ic_real d = (u[i] - s->u_ref[i]) / ic_max(1.0, fabs(s->u_ref[i]));
       sum += d * d;
     }
     for (i = 0; i < q->nx; ++i) {
-      double d = (x[i] - s->x_ref[i]) / ic_max(1.0, fabs(s->x_ref[i]));
+      ic_real d = (x[i] - s->x_ref[i]) / ic_max(1.0, fabs(s->x_ref[i]));
       sum += d * d;
     }
   }
@@ -910,8 +910,8 @@ IC_STATIC void ic_sqp_move_to_trial(ic_sqp* sqp) {
 
 /* Is the iterate one the main iterations can go on from: theta decreased enough since the
  * restoration began (or feasible), and acceptable to the filter? */
-IC_STATIC int ic_sqp_restored(const ic_sqp* sqp, double theta_R) {
-  double phi, theta = ic_sqp_infeasibility(sqp, 0, &phi);
+IC_STATIC int ic_sqp_restored(const ic_sqp* sqp, ic_real theta_R) {
+  ic_real phi, theta = ic_sqp_infeasibility(sqp, 0, &phi);
   return (theta <= IC_RESTORATION_KAPPA * theta_R || theta <= sqp->options.tol_feasibility) &&
          ic_sqp_filter_accepts(sqp, theta, phi);
 }
@@ -924,9 +924,9 @@ IC_STATIC int ic_sqp_restored(const ic_sqp* sqp, double theta_R) {
  * (with the failing iterate in it) accepts it: IC_SQP_SOLVED, the main iterations go on from
  * there with new multipliers. One that cannot decrease theta any more, the dynamics holding,
  * at a point that is not feasible, is the evidence of local infeasibility: IC_SQP_INFEASIBLE. */
-IC_STATIC int ic_sqp_restoration(ic_sqp* sqp, double start) {
+IC_STATIC int ic_sqp_restoration(ic_sqp* sqp, ic_real start) {
   int k, status;
-  double phi_R, theta_R = ic_sqp_infeasibility(sqp, 0, &phi_R), zeta = IC_RESTORATION_ZETA;
+  ic_real phi_R, theta_R = ic_sqp_infeasibility(sqp, 0, &phi_R), zeta = IC_RESTORATION_ZETA;
   ++sqp->stats.restorations;
   ic_sqp_filter_add(sqp, theta_R, phi_R);
   sqp->watchdog = 0;
@@ -938,7 +938,7 @@ IC_STATIC int ic_sqp_restoration(ic_sqp* sqp, double start) {
     ic_fill(sqp->qp.stages[k].nx, 0.0, sqp->qp.stages[k].x);
   }
   if ((status = ic_sqp_simulate_trial(sqp, 0.0)) == IC_SQP_SOLVED) {
-    double phi_try, theta_try = ic_sqp_infeasibility(sqp, 1, &phi_try);
+    ic_real phi_try, theta_try = ic_sqp_infeasibility(sqp, 1, &phi_try);
     if (theta_try < theta_R) ic_sqp_move_to_trial(sqp);
   } else if (status != IC_SQP_NOT_FINITE) {
     return status;
@@ -946,7 +946,7 @@ IC_STATIC int ic_sqp_restoration(ic_sqp* sqp, double start) {
   if ((status = ic_sqp_relinearize(sqp)) != IC_SQP_SOLVED) return status;
   ic_sqp_keep_reference(sqp, 1);
   for (;;) {
-    double phi, theta = ic_sqp_infeasibility(sqp, 0, &phi), predicted, merit, alpha = 1.0;
+    ic_real phi, theta = ic_sqp_infeasibility(sqp, 0, &phi), predicted, merit, alpha = 1.0;
     if (ic_sqp_restored(sqp, theta_R)) break;
     if (sqp->stats.iterations >= sqp->options.max_iter) return IC_SQP_MAX_ITER;
     if (sqp->options.max_time > 0 && ic_sqp_now(sqp) - start > sqp->options.max_time)
@@ -960,13 +960,13 @@ IC_STATIC int ic_sqp_restoration(ic_sqp* sqp, double start) {
       sqp->print("%4dr %14.8e %10.3e predicted decrease %.3e, zeta %.1e\n",
                  sqp->stats.iterations, phi / sqp->objective_scale, theta, predicted, zeta);
     }
-    if (!(predicted > 1e-9 * ic_max(1.0, theta))) {
+    if (!(predicted > IC_SQRT_EPS / 16 * ic_max(1.0, theta))) {
       /* a stationary point of the violations, with the dynamics holding */
       return theta <= sqp->options.tol_feasibility ? IC_SQP_SOLVED : IC_SQP_INFEASIBLE;
     }
     merit = theta + ic_sqp_proximity(sqp, 0, zeta);
     for (;;) {
-      double phi_try, theta_try;
+      ic_real phi_try, theta_try;
       status = ic_sqp_simulate_trial(sqp, alpha);
       if (status == IC_SQP_SOLVED) {
         theta_try = ic_sqp_infeasibility(sqp, 1, &phi_try);
@@ -976,7 +976,7 @@ IC_STATIC int ic_sqp_restoration(ic_sqp* sqp, double start) {
         return status;
       }
       alpha *= 0.5;
-      if (alpha < 1e-12) return IC_SQP_LINE_SEARCH;
+      if (alpha < IC_ALPHA_FLOOR) return IC_SQP_LINE_SEARCH;
     }
     ic_sqp_move_to_trial(sqp);
     if ((status = ic_sqp_relinearize(sqp)) != IC_SQP_SOLVED) return status;
@@ -995,11 +995,11 @@ IC_STATIC void ic_sqp_clear_stats(ic_sqp* sqp) {
   st->iterations = st->qp_iterations = 0;
   st->restorations = st->corrections = st->watchdogs = st->elastic = 0;
   st->time_derivatives = st->time_qp = st->time_globalization = 0.0;
-  st->primal = st->dual = st->complementarity = HUGE_VAL;
+  st->primal = st->dual = st->complementarity = IC_INF;
   st->regularization = 0.0;
   sqp->multiplier_max = 0.0;
   sqp->filter_size = 0;
-  sqp->theta_max = HUGE_VAL;
+  sqp->theta_max = IC_INF;
   sqp->theta_min = 0.0;
   sqp->shortened = sqp->watchdog = 0;
   sqp->mark = ' ';
@@ -1019,7 +1019,7 @@ IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp) {
 
 /* The multipliers times factor: between solves they are kept in the problem's own units,
  * within one in those of its scaled objective. */
-IC_STATIC void ic_sqp_scale_multipliers(ic_sqp* sqp, double factor) {
+IC_STATIC void ic_sqp_scale_multipliers(ic_sqp* sqp, ic_real factor) {
   int k;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
@@ -1042,12 +1042,12 @@ IC_STATIC int ic_sqp_finish(ic_sqp* sqp, int status) {
  * filter's margins meet a cost of a known size. */
 IC_STATIC void ic_sqp_scale_objective(ic_sqp* sqp) {
   int k;
-  double largest = 0.0, scale;
+  ic_real largest = 0.0, scale;
   for (k = 0; k <= sqp->N; ++k) {
     const ic_qp_stage* q = &sqp->qp.stages[k];
     largest = ic_max(largest, ic_max(ic_norm_inf(q->nu, q->r), ic_norm_inf(q->nx, q->q)));
   }
-  scale = largest > 100.0 && largest < HUGE_VAL ? 100.0 / largest : 1.0;
+  scale = largest > 100.0 && largest < IC_INF ? 100.0 / largest : 1.0;
   if (scale == 1.0) return;
   sqp->objective_scale = scale;
   for (k = 0; k <= sqp->N; ++k) {
@@ -1062,7 +1062,7 @@ IC_STATIC void ic_sqp_scale_objective(ic_sqp* sqp) {
 }
 
 /* Parameters, bounds, a finite start within its bounds, its linearization and residuals */
-IC_STATIC int ic_sqp_start(ic_sqp* sqp, const double* p) {
+IC_STATIC int ic_sqp_start(ic_sqp* sqp, const ic_real* p) {
   int k, status;
   if ((status = ic_sqp_load(sqp, p)) != IC_SQP_SOLVED) return status;
   for (k = 0; k <= sqp->N; ++k) {
@@ -1076,7 +1076,7 @@ IC_STATIC int ic_sqp_start(ic_sqp* sqp, const double* p) {
   ic_sqp_project(sqp);
   sqp->objective_scale = 1.0;
   if ((status = ic_sqp_relinearize(sqp)) == IC_SQP_SOLVED) {
-    double cost, theta;
+    ic_real cost, theta;
     ic_sqp_scale_objective(sqp);
     theta = ic_sqp_infeasibility(sqp, 0, &cost);
     sqp->theta_max = 1e4 * ic_max(1.0, theta);
@@ -1087,7 +1087,7 @@ IC_STATIC int ic_sqp_start(ic_sqp* sqp, const double* p) {
 
 /* One step: the QP, then the line search (or, in real-time iterations, the full step); a QP
  * without a solution, or a line search without an acceptable step, goes to the restoration. */
-IC_STATIC int ic_sqp_step(ic_sqp* sqp, int full_step, double start) {
+IC_STATIC int ic_sqp_step(ic_sqp* sqp, int full_step, ic_real start) {
   int status;
   if ((status = ic_sqp_hessian(sqp)) != IC_SQP_SOLVED) return status;
   ic_sqp_qp_vectors(sqp);
@@ -1105,7 +1105,7 @@ IC_STATIC int ic_sqp_step(ic_sqp* sqp, int full_step, double start) {
   }
   if (status == IC_SQP_LINE_SEARCH) {
     /* feasible already: a restoration has nothing to restore; the step was no descent */
-    double phi, theta = ic_sqp_infeasibility(sqp, 0, &phi);
+    ic_real phi, theta = ic_sqp_infeasibility(sqp, 0, &phi);
     return theta <= sqp->options.tol_feasibility ? status : ic_sqp_restoration(sqp, start);
   }
   return status == IC_SQP_SOLVED ? ic_sqp_relinearize(sqp) : status;
@@ -1123,9 +1123,9 @@ IC_STATIC void ic_sqp_print_iteration(const ic_sqp* sqp, int it) {
 
 /* Solve from the iterate in the stages (the caller put the start there) with parameters p;
  * the iterate ends at the last accepted point. */
-IC_API int ic_sqp_solve(ic_sqp* sqp, const double* p) {
+IC_API int ic_sqp_solve(ic_sqp* sqp, const ic_real* p) {
   int it, status;
-  double start = ic_sqp_now(sqp);
+  ic_real start = ic_sqp_now(sqp);
   ic_sqp_clear_stats(sqp);
   status = ic_sqp_start(sqp, p);
   sqp->last_alpha = 0.0;
@@ -1152,14 +1152,14 @@ IC_API int ic_sqp_solve(ic_sqp* sqp, const double* p) {
  * stage 0's bounds, solves the QP and takes the full step: the latency is the QP alone.
  * The status is IC_SQP_RTI (one step, not a claim of convergence), or IC_SQP_SOLVED when the
  * prepared point already met the tolerances. */
-IC_API int ic_sqp_prepare(ic_sqp* sqp, const double* p) {
+IC_API int ic_sqp_prepare(ic_sqp* sqp, const ic_real* p) {
   int status;
   ic_sqp_clear_stats(sqp);
   status = ic_sqp_start(sqp, p);
   return status == IC_SQP_SOLVED ? (sqp->stats.status = status) : ic_sqp_finish(sqp, status);
 }
 
-IC_API int ic_sqp_feedback(ic_sqp* sqp, const double* p) {
+IC_API int ic_sqp_feedback(ic_sqp* sqp, const ic_real* p) {
   int status;
   ic_sqp_stage* s = &sqp->stages[0];
   const ic_ocp* o = &sqp->ocp;
@@ -1185,9 +1185,9 @@ IC_API int ic_sqp_setup(ic_sqp* sqp, int N, const int* nx, const int* nu, const 
   int k, i;
   sqp->N = N;
   sqp->stages = stages;
-  sqp->options.tol_stationarity = 1e-8;
-  sqp->options.tol_feasibility = 1e-8;
-  sqp->options.tol_complementarity = 1e-8;
+  sqp->options.tol_stationarity = IC_TOL_STATIONARITY_DEFAULT;
+  sqp->options.tol_feasibility = IC_TOL_DEFAULT;
+  sqp->options.tol_complementarity = IC_TOL_DEFAULT;
   sqp->options.max_iter = 50;
   sqp->options.max_time = 0.0;
   sqp->options.rti = 0;
