@@ -19,6 +19,7 @@ from impactc.diagnostics import did_you_mean
 from impactc.errors import Collector, UsageError
 from impactc.frontend import limits, solver_options
 from impactc.frontend.constraints import build_constraints, with_x_current
+from impactc.frontend.export_section import export_section
 from impactc.frontend.expressions import (
     PREVIOUS,
     ExprError,
@@ -43,10 +44,7 @@ from impactc.frontend.source import JsonPath, ModelSource, Source
 from impactc.frontend.validation import ValidatedInput
 from impactc.registries import (
     DEFAULT_QPSOL,
-    DEFAULT_TARGETS,
-    MACHINES,
     QPSOLS,
-    SINGLE_PRECISION_TARGETS,
     SOLVERS,
     default_solver,
 )
@@ -98,42 +96,11 @@ def build_problem(validated: ValidatedInput) -> Problem:
         parameters=parameters, horizon=horizon, initial_guess=guesses,
         objective=objective, constraints=constraints,
         method=method, solver=_solver(src, data, errors),
-        **_export(src, data, errors), t=t, T=T,
+        **export_section(src, data, errors), t=t, T=T,
         source_hash=_hash(validated), warnings=tuple(errors.warnings),
         inputs=_inputs(validated), previous=previous if uses_previous else None)
     errors.raise_if_errors()
     return with_x_current(problem)
-
-
-def _export(src: Source, data: dict, errors: Collector) -> dict[str, Any]:
-    """The export section: a list of targets, or a mapping of targets, precision, target."""
-    spec = data.get("export", list(DEFAULT_TARGETS))
-    if isinstance(spec, list):
-        spec = {"targets": spec}
-    targets = tuple(spec.get("targets", DEFAULT_TARGETS))
-    precision = spec.get("precision", "double")
-    if precision == "single":
-        solver = (data.get("solver") or {}).get("name") or \
-            default_solver((data.get("method") or {}).get("type"))
-        if solver != "impactc_sqp":
-            errors.error(src.pos(("export", "precision")), f"single precision is impactc_sqp's "
-                         f"(its runtime is written for it); the solver here is {solver}")
-        doubles = [t for t in targets if t not in SINGLE_PRECISION_TARGETS]
-        if doubles:
-            errors.warning(src.pos(("export", "precision")), f"single precision: "
-                           f"{', '.join(doubles)} left out (they pass doubles); it exports "
-                           f"{' and '.join(SINGLE_PRECISION_TARGETS)}")
-            targets = tuple(t for t in targets if t in SINGLE_PRECISION_TARGETS)
-    machine = spec.get("target", "native")
-    if machine != "native":
-        # an FMU runs in a simulation tool on this machine; a bare-metal one has no Python
-        hosted = [t for t in targets if t in ("fmu", "fmu2") or
-                  (t == "python" and MACHINES[machine].bare_metal)]
-        if hosted:
-            errors.warning(src.pos(("export",)), f"target {machine}: {', '.join(hosted)} "
-                           "left out (made for a machine with an operating system and Python)")
-            targets = tuple(t for t in targets if t not in hosted)
-    return {"export": targets, "precision": precision, "machine": machine}
 
 
 def _hash(validated: ValidatedInput) -> str:
