@@ -22,7 +22,7 @@ import pytest
 
 from conftest import ROOT
 
-pytestmark = [pytest.mark.c, pytest.mark.slow,
+pytestmark = [pytest.mark.c, pytest.mark.slow, pytest.mark.qemu,
               pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
 
 FENCE = re.compile(r"(<!-- not run: [^>]*-->\s*)?```(\w*)\n(.*?)```", re.S)
