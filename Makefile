@@ -62,3 +62,4 @@ $(IMPACT_VENV)/.installed:
 bench: install $(IMPACT_VENV)/.installed
 	$(PY) benchmarks/bench_solve.py
 	$(PY) benchmarks/bench_export.py
+	$(PY) benchmarks/bench_campaign.py

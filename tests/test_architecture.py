@@ -18,8 +18,9 @@ PACKAGE = ROOT / "impactc"
 RANKS = {
     "impactc": 0, "impactc.diagnostics": 0, "impactc.errors": 1, "impactc.registries": 1,
     "impactc.frontend": 2, "impactc.transcription": 3, "impactc.export": 4, "impactc.solve": 5,
-    "impactc.simulate": 6, "impactc.pipeline": 7, "impactc.batch": 7, "impactc.cli": 8,
-    "impactc.__main__": 9,
+    "impactc.simulate": 6, "impactc.pipeline": 7, "impactc.batch": 7, "impactc.campaign": 8,
+    "impactc.cli": 9,
+    "impactc.__main__": 10,
 }
 
 

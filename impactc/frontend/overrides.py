@@ -112,13 +112,14 @@ def _check_known_options(solver: Any, options: dict[str, Any]) -> None:
 
 
 def apply_parameters(validated: ValidatedInput, values: dict[str, Any]) -> ValidatedInput:
-    """--set values on problem parameters or on the model's parameters."""
+    """--set values on problem parameters, on the model's parameters or its constants."""
     if not values:
         return validated
     data = copy.deepcopy(validated.source.data)
     model_data = copy.deepcopy(validated.model_data)
     problem_params = data.get("parameters") or {}
     model_params = {p["name"]: p for p in model_data.get("parameters") or []}
+    constants = (model_data.get("constants") or {}).get("inline") or {}
     created = {}
     for name, value in values.items():
         if name == U_PREV and name not in problem_params and name not in model_params:
@@ -127,8 +128,10 @@ def apply_parameters(validated: ValidatedInput, values: dict[str, Any]) -> Valid
             problem_params[name]["value"] = value
         elif name in model_params:
             model_params[name]["value"] = value
+        elif name in constants:  # a model constant: a number (checked as the file's are)
+            constants[name] = value
         else:
-            known = list(problem_params) + list(model_params)
+            known = list(problem_params) + list(model_params) + list(constants)
             raise UsageError(f"--set: unknown parameter '{name}'{did_you_mean(name, known)}"
                                 f"; parameters: {', '.join(known) or 'none'}")
     source = Source(validated.source.file, data, validated.source.nodes)

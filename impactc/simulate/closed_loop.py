@@ -233,6 +233,10 @@ class CasadiController:
     def set_parameter(self, name: str, value: Any) -> None:
         self.nlp.set_parameter(self.p, name, value)
 
+    def reset(self, p: np.ndarray) -> None:
+        """As new, with these parameters: the next solve starts fresh."""
+        self.p, self.last, self.good = np.array(p, dtype=float), None, None
+
     def solve(self, x: np.ndarray) -> SolveResult:
         self.set_parameter(self.nlp.problem.x_current, x)
         compiled = SOLVERS[self.nlp.problem.solver.name].backend == "compiled"
@@ -293,6 +297,11 @@ class CompiledController:
     def set_parameter(self, name: str, value: Any) -> None:
         self.m.set(name, np.asarray(value, dtype=float))
 
+    def reset(self, p: np.ndarray) -> None:
+        """As new, with these parameters: the next solve starts from the file's guess."""
+        self.m.freshstart()
+        self.m.set("p", p)
+
     def step(self, x: np.ndarray) -> tuple[np.ndarray, bool, float]:
         self.m.set("x_current", x)
         status = self.m.solve()
@@ -306,7 +315,10 @@ class CompiledController:
 def simulate(nlp: Nlp, steps: int, controller: Any, plant: Plant, p: np.ndarray,
              schedule: list[Event] | None = None, disturbance: tuple[np.ndarray, float] | None
              = None, x0: np.ndarray | None = None,
-             progress: Callable[[int], None] | None = None) -> SimulationResult:
+             progress: Callable[[int], None] | None = None,
+             measure: Callable[[np.ndarray], np.ndarray] | None = None) -> SimulationResult:
+    """The closed loop: at each sample the controller gets the state (``measure``d: with a
+    measurement's noise), its first control goes to the plant."""
     problem = nlp.problem
     dt = problem.sample_time
     x = np.asarray(x0 if x0 is not None else
@@ -325,7 +337,7 @@ def simulate(nlp: Nlp, steps: int, controller: Any, plant: Plant, p: np.ndarray,
                 controller.set_parameter(name, value)
                 current[name] = np.asarray(value, dtype=float)
                 nlp.set_parameter(p, name, current[name])
-        u, ok, solve_time = controller.step(x)
+        u, ok, solve_time = controller.step(measure(x) if measure else x)
         result.solve_times.append(solve_time)
         if not ok:
             result.failed_steps.append(k)
