@@ -50,6 +50,10 @@ def pytest_configure(config: pytest.Config) -> None:
     # the exported folders compile at -O1, in half the time of their Makefiles' -O2 (the same
     # strict warnings; test_export builds one at the default flags)
     os.environ["CFLAGS"] = "-O1"
+    # and CasADi's generated functions at -O0: a quarter of -O1's compile time (46 s against
+    # 11 s for the DAE cart pendulum's sqpmethod export), the same numbers (no contraction in
+    # ISO C mode, at any level)
+    os.environ["GENERATED_OPT"] = "-O0"
     made = []
     for name in SESSION_FOLDERS:
         folder = tempfile.mkdtemp(prefix=f"{name.lower()}-")

@@ -165,7 +165,7 @@ def test_the_makefiles_own_flags_build_under_strict_warnings(builds, tmp_path: P
     shutil.copytree(builds.of("motor", "impactc_sqp-motor-default-flags", solver="impactc_sqp"),
                     folder)
     sh(["make", "clean"], folder)
-    environment = {k: v for k, v in os.environ.items() if k != "CFLAGS"}
+    environment = {k: v for k, v in os.environ.items() if k not in ("CFLAGS", "GENERATED_OPT")}
     result = subprocess.run(["make", "-j2"], cwd=folder, capture_output=True, text=True,
                             env=environment, timeout=600)
     assert result.returncode == 0, result.stdout + result.stderr
