@@ -16,6 +16,7 @@ from impactc.export.c_literals import c_double, c_ints, c_numbers, c_strings
 from impactc.export.codegen import GeneratedCode
 from impactc.export.fmu import FMI2_STUBS, FMI3_STUBS, fmi_versions, fmu_view
 from impactc.export.simulink import sfunction_view, slx_blocks, write_slx
+from impactc.frontend.problem import U_PREV
 from impactc.registries import POOLS, TARGETS
 from impactc.transcription.nlp import Nlp
 
@@ -85,6 +86,7 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str, backend: Backend) -> d
         "name": name, "NAME": name.upper(), "class_name": class_name(name),
         "description": problem.description, "version": __version__, **backend.template_values(),
         "backend_templates": backend.templates,
+        "u_prev": U_PREV if any(p.name == U_PREV for p in params) else "",
         "precision": problem.precision, "single": problem.precision == "single",
         "real": f"{problem.name}_real", "machine": problem.machine,
         "N": N, **sizes, "dims": dims, "work": work, "p_default": c_numbers(nlp.p_default),

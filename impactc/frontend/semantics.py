@@ -171,9 +171,14 @@ def _warn_shadowing(where: ModelSource, model: Model, model_names: dict,
     # a single control named u (state x, algebraic state z) is the stacked vector itself
     same = {"u": ("control", model.nu), "x": ("state", model.nx), "z": ("algebraic state",
                                                                        model.nz)}
+    sizes = {"u": model.nu, "x": model.nx, "z": model.nz}
     for name, (kind, path) in model_names.items():
         if name in same and same[name] == (kind, 1):
             continue
+        if name in sizes and sizes[name] == 0:  # the built-in is empty: nothing is hidden
+            continue
+        if name in ("dt", "T") and kind in ("state", "control"):
+            continue  # a time step or a horizon as a decision variable: the user's own
         if name in BUILTINS:
             errors.warning(where.pos(*path) if kind != "constant" else where.key_pos(*path),
                            f"the {kind} '{name}' hides the built-in '{name}' "

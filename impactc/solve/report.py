@@ -24,7 +24,7 @@ def text_report(nlp: Nlp, result: SolveResult, rows: int = 11) -> str:
         f"{result.solver} said {result.solver_status})",
         f"residuals  {result.residuals} (impactc's check)",
         f"objective  {result.objective:.10g}",
-        f"iterations {result.iterations}",
+        f"iterations {'not reported' if result.iterations is None else result.iterations}",
         f"wall time  {result.t_wall * 1e3:.3f} ms",
         f"T          {result.T:.6g}" + (" (free)" if problem.horizon.kind == "free" else ""),
     ]

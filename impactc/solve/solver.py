@@ -28,12 +28,39 @@ SOLVER_VERDICTS = {
     INFEASIBLE: {"Infeasible_Problem_Detected", "PrimalInfeasible", "AlmostPrimalInfeasible",
                  "PIQP_PRIMAL_INFEASIBLE", "primal infeasible", "crossed bounds",
                  "infeasible"},
-    NOT_FINITE: {NOT_FINITE, "parameters or start not finite"},
+    NOT_FINITE: {NOT_FINITE},
     UNBOUNDED: {"Diverging_Iterates", "DualInfeasible", "AlmostDualInfeasible",
                 "PIQP_DUAL_INFEASIBLE", "dual infeasible"},
     MAX_ITER: {"Maximum_Iterations_Exceeded", "MaxIterations", "PIQP_MAX_ITER_REACHED",
                "maximum iterations reached", "Maximum_CpuTime_Exceeded", "MaxTime"},
 }
+
+
+NOT_FINITE_REFUSAL = "not finite: "
+
+
+def not_finite(nlp: Nlp, p: np.ndarray, start: np.ndarray, f: float, g: np.ndarray) -> str:
+    """Which number keeps a solve from starting ('': none): a parameter, a variable's start,
+    the objective or a constraint there."""
+    for name, index in nlp.p_index.items():
+        if not np.all(np.isfinite(p[index.ravel()])):
+            return f"{NOT_FINITE_REFUSAL}the parameter '{name}'"
+    model = nlp.problem.model
+    for variables, where in ((model.states, nlp.x_index), (model.controls, nlp.u_index),
+                             (model.algebraic, nlp.z_index)):
+        for i, v in enumerate(variables):
+            bad = [k for k in range(where.shape[0])  # where: (grid points, entries)
+                   if where[k, i] >= 0 and not np.isfinite(start[where[k, i]])] \
+                if where.size else []
+            if bad:
+                return f"{NOT_FINITE_REFUSAL}the start of {v.name} at grid point {bad[0]}"
+    if not np.all(np.isfinite(start)):
+        return f"{NOT_FINITE_REFUSAL}the start (a variable of the transcription)"
+    if not np.isfinite(f):
+        return f"{NOT_FINITE_REFUSAL}the objective at the start"
+    if not np.all(np.isfinite(g)):
+        return f"{NOT_FINITE_REFUSAL}constraint row {int(np.argmin(np.isfinite(g)))} at the start"
+    return ""
 
 
 def verdict(solver_status: str, succeeded: bool, residuals: Residuals, finite: bool) -> str:
@@ -45,6 +72,8 @@ def verdict(solver_status: str, succeeded: bool, residuals: Residuals, finite: b
     for status, names in SOLVER_VERDICTS.items():
         if solver_status in names:
             return status
+    if solver_status.startswith(NOT_FINITE_REFUSAL):
+        return NOT_FINITE
     return NOT_SOLVED if finite else NOT_FINITE
 
 
@@ -55,7 +84,7 @@ class SolveResult:
     solver_status: str  # what the solver itself said
     residuals: Residuals
     objective: float
-    iterations: int
+    iterations: int | None  # None: the solver does not report them (osqp)
     t_wall: float
     T: float
     w: np.ndarray
@@ -155,7 +184,13 @@ class Solver:
         if backend == "compiled":
             from dataclasses import replace
 
+            from impactc.export.backends import exporting
             from impactc.solve.compiled import CompiledBackend
+            reasons = exporting(config.name).fits(nlp)  # its solve is its export: say "solve"
+            if reasons:
+                position = config.position or Position(nlp.problem.file, 1, 1)
+                raise ProblemError([Diagnostic(position, f"{config.name} cannot solve this "
+                                               f"problem: {r}") for r in reasons])
             # the export follows the problem's solver: the one asked for here
             return CompiledBackend(replace(nlp, problem=replace(nlp.problem, solver=config)))
         return {"clarabel": ClarabelBackend, "piqp": PiqpBackend}[backend](nlp, options)
@@ -203,9 +238,7 @@ class Solver:
             return "crossed bounds"
         start = np.clip(w0, lbw, ubw)  # where every solver starts: the guess within the bounds
         f, g = self._objective(start, p)
-        finite = np.all(np.isfinite(p)) and np.all(np.isfinite(start)) and \
-            np.isfinite(float(f)) and np.all(np.isfinite(np.array(g)))
-        return "" if finite else "parameters or start not finite"
+        return not_finite(self.nlp, p, start, float(f), np.array(g).ravel())
 
     def _run(self, w0: np.ndarray, p: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
              lbg: np.ndarray, ubg: np.ndarray,
@@ -218,7 +251,8 @@ class Solver:
         if isinstance(self._backend, ca.Function):
             out = self._backend(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
             stats = self._backend.stats()
-            iterations = int(stats.get("iter_count", stats.get("n_iter", 0)) or 0)
+            count = int(stats.get("iter_count", stats.get("n_iter", 0)) or 0)
+            iterations = count if count >= 0 else None  # osqp's interface does not say
             return (np.array(out["x"]).ravel(), float(out["f"]),
                     str(stats.get("return_status", "unknown")), iterations,
                     np.array(out["lam_x"]).ravel(), np.array(out["lam_g"]).ravel())

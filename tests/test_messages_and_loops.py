@@ -1,0 +1,129 @@
+"""The format's second pass, the small things: messages that say what they mean (a solve is not
+an export, which number is not finite, no shadowing warning where the name is clearly the
+user's, iterations a solver does not report), and hello worlds that run the loop `impactc
+simulate` runs (feeding previous(u) back, printing the state they propagate)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impactc.simulate.closed_loop import closed_loop
+from impactc.solve.solver import Solver
+
+from conftest import ROOT, nlp_of, run_cli
+
+SINGLE = ("--solver", "impactc_sqp", "--method", "single_shooting")
+
+
+def test_a_solve_that_impactc_sqp_cannot_take_says_solve() -> None:
+    result = run_cli("solve", str(ROOT / "problems" / "motor.yaml"), *SINGLE)
+    assert result.returncode == 1
+    assert "impactc_sqp cannot solve this problem: single shooting" in result.stderr
+    assert "export" not in result.stderr.split("single shooting")[0]
+
+
+@pytest.mark.parametrize("where, expected", [
+    ("parameter", "not finite: the parameter 'x_s'"),
+    ("start", "not finite: the start of omega at grid point 3"),
+])
+def test_a_start_that_is_not_finite_names_the_number(where: str, expected: str) -> None:
+    nlp = nlp_of("motor")
+    p, w0 = nlp.p_default.copy(), nlp.w0.copy()
+    if where == "parameter":
+        p[nlp.p_index["x_s"].ravel()[0]] = np.nan
+    else:
+        w0[nlp.x_index[3, 1]] = np.inf
+    result = Solver(nlp).solve(p, w0=w0)
+    assert not result.success and result.status == "not_finite"
+    assert result.solver_status == expected
+
+
+def _shadowing(tmp_path: Path, text: str) -> str:
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    result = run_cli("check", str(path))
+    assert result.returncode == 0, result.stderr
+    return result.stderr
+
+
+CRANE = """\
+impactc: 1
+name: crane
+model:
+  differential_states: [{name: {state}}, {name: v}]
+  controls: [{name: F}, {name: {control}}]
+  equations:
+    inline:
+      ode: {{state}: {control}*v, v: {control}*F}
+horizon: {T: 1.0}
+objective:
+  sum: {control}
+constraints:
+  - {at: t0, expr: {state} == 0}
+  - {at: t0, expr: v == 0}
+  - {at: tf, expr: {state} == 1}
+  - expr: -1 <= F <= 1
+  - expr: 0.01 <= {control} <= 1
+method: {type: multiple_shooting, N: 10}
+solver: {name: ipopt}
+"""
+
+
+@pytest.mark.parametrize("state, control, warned", [
+    ("z", "dt", False),   # no algebraic state: z hides nothing; dt a time step the user owns
+    ("p", "T", False),    # the horizon as a control
+    ("t", "h", True),     # a state named t still hides time, which expressions mean often
+])
+def test_the_shadowing_warning_only_where_a_built_in_is_hidden(tmp_path: Path, state: str,
+                                                                control: str,
+                                                                warned: bool) -> None:
+    stderr = _shadowing(tmp_path, CRANE.replace("{state}", state).replace("{control}",
+                                                                          control))
+    assert ("hides the built-in" in stderr) == warned, stderr
+
+
+def test_iterations_a_solver_does_not_report_are_not_minus_one() -> None:
+    result = run_cli("solve", str(ROOT / "problems" / "tracking.yaml"), "--solver", "osqp",
+                     "--json")
+    assert result.returncode == 0, result.stderr
+    assert '"iterations": null' in result.stdout
+    text = run_cli("solve", str(ROOT / "problems" / "tracking.yaml"), "--solver", "osqp")
+    assert "iterations not reported" in text.stdout
+
+
+def _hello_steps(output: str) -> list[float]:
+    return [float(m[1]) for m in re.finditer(r"u = \[?\s*(-?[0-9.e+-]+)", output)]
+
+
+@pytest.mark.c
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_the_hello_worlds_run_simulates_loop_with_previous_u_fed_back(builds) -> None:
+    """mass_spring's objective penalizes previous(u): the hello worlds' controls equal those of
+    the Python closed loop (which feeds the applied control back, as `impactc simulate`)."""
+    folder = builds.of("mass_spring", "impactc_sqp-mass_spring", solver="impactc_sqp")
+    nlp = nlp_of("mass_spring", solver="impactc_sqp")
+    x0 = np.asarray(nlp.problem.parameter(nlp.problem.x_current).values[0], dtype=float)
+    expected = closed_loop(nlp, x0, 10).U[0]
+    c = subprocess.run([str(folder / "hello_world_mass_spring")], cwd=folder,
+                       capture_output=True, text=True, check=True).stdout
+    py = subprocess.run([sys.executable, "-B", "hello_world_mass_spring.py"], cwd=folder,
+                        capture_output=True, text=True, check=True).stdout
+    for output in (c, py):
+        np.testing.assert_allclose(_hello_steps(output), expected, rtol=1e-5, atol=1e-6)
+        assert "final state:" in output
+
+
+@pytest.mark.c
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_a_hello_world_without_a_measured_state_prints_no_final_state(builds) -> None:
+    folder = builds.of("min_time", "impactc_sqp-min_time", solver="impactc_sqp")
+    out = subprocess.run([str(folder / "hello_world_min_time")], cwd=folder,
+                         capture_output=True, text=True, check=True).stdout
+    assert "step  0: status 0" in out and "final state" not in out
