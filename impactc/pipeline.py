@@ -21,7 +21,7 @@ from impactc.frontend.problem import Problem
 from impactc.frontend.semantics import build_problem
 from impactc.frontend.source import load_source
 from impactc.frontend.validation import validate
-from impactc.simulate import closed_loop
+from impactc.simulate import closed_loop, plants
 from impactc.solve.solver import Solver, SolveResult
 from impactc.transcription import transcribe
 from impactc.transcription.nlp import Nlp
@@ -65,14 +65,15 @@ def export(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = Tru
 
 def simulate(nlp: Nlp, steps: int, plant_file: str | None, schedule_file: str | None,
              disturbance: Any, compiled: str | None,
-             progress: Callable[[int], None] | None = None) -> closed_loop.SimulationResult:
+             progress: Callable[[int], None] | None = None, plant_integrator: str = "rk4",
+             plant_steps: int = plants.PLANT_SUBSTEPS) -> closed_loop.SimulationResult:
     """`impactc simulate`: the MPC at its sample time against a plant."""
     p = nlp.p_default.copy()
     controller = closed_loop.CompiledController(Path(compiled), nlp, p) if compiled else \
         closed_loop.CasadiController(nlp, p)
     dt = nlp.problem.sample_time
-    plant = closed_loop.file_plant(plant_file, nlp, dt) if plant_file else \
-        closed_loop.model_plant(nlp, dt)
+    plant = plants.file_plant(plant_file, nlp, dt) if plant_file else \
+        plants.model_plant(nlp, dt, plant_steps, plant_integrator)
     events = closed_loop.load_schedule(schedule_file, nlp.problem) if schedule_file else []
     return closed_loop.simulate(nlp, steps, controller, plant, p, events, disturbance,
                                 progress=progress)

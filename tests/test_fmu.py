@@ -16,7 +16,8 @@ import pytest
 from impactc.export.build import build
 from impactc.frontend.overrides import Overrides
 from impactc.pipeline import compile_nlp
-from impactc.simulate.closed_loop import PLANT_SUBSTEPS, CompiledController, model_plant, simulate
+from impactc.simulate.closed_loop import CompiledController, simulate
+from impactc.simulate.plants import PLANT_SUBSTEPS, model_plant
 
 from conftest import ROOT, run_cli
 

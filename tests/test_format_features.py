@@ -26,12 +26,8 @@ from impactc.export.build import build
 from impactc.frontend.overrides import Overrides
 from impactc.frontend.problem import SolverConfig
 from impactc.pipeline import compile_nlp
-from impactc.simulate.closed_loop import (
-    CasadiController,
-    CompiledController,
-    model_plant,
-    simulate,
-)
+from impactc.simulate.closed_loop import CasadiController, CompiledController, simulate
+from impactc.simulate.plants import model_plant
 from impactc.solve.solver import Solver
 
 from conftest import ROOT, run_cli, solvers

@@ -13,14 +13,8 @@ import pytest
 
 from impactc.export.build import build
 from impactc.pipeline import compile_nlp
-from impactc.simulate.closed_loop import (
-    CasadiController,
-    CompiledController,
-    Event,
-    file_plant,
-    model_plant,
-    simulate,
-)
+from impactc.simulate.closed_loop import CasadiController, CompiledController, Event, simulate
+from impactc.simulate.plants import file_plant, model_plant
 from impactc.solve.solver import Solver
 
 from conftest import ROOT, run_cli

@@ -68,7 +68,8 @@ def _value(values: tuple[float, ...], size: int) -> Any:
 
 
 def run_sample(campaign: Campaign, sample: Sample) -> SampleResult:
-    from impactc.simulate.closed_loop import model_plant, simulate
+    from impactc.simulate.closed_loop import simulate
+    from impactc.simulate.plants import model_plant
     nlp, controller = _nominal(campaign)
     problem = nlp.problem
     p = nlp.p_default.copy()

@@ -57,12 +57,20 @@ def _disturbance(text: str | None, nu: int) -> Any:
 @click.option("--compiled", type=click.Path(file_okay=False, exists=True),
               help="Run the controller through an exported folder's Python bindings.")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False), help="Write a CSV.")
+@click.option("--plant-integrator", type=click.Choice(["rk4", "cvodes", "idas"]),
+              default="rk4", show_default=True,
+              help="How the model plant is integrated over a sample: fixed-step RK4 "
+                   "(collocation for a DAE), or SUNDIALS' cvodes (ODE) / idas (DAE), adaptive "
+                   "and implicit, for stiff models.")
+@click.option("--plant-steps", type=click.IntRange(min=1), default=20, show_default=True,
+              help="The fixed-step plant's steps per sample.")
 @_problem_options
 @click.option("--plot", type=click.Path(dir_okay=False), help="Plot the loop to a PNG.")
 @_guarded
 def simulate(file: str, duration: float | None, steps: int | None, plant: str | None,
              schedule: str | None, disturbance: str | None, compiled: str | None,
-             csv_path: str | None, plot: str | None, **problem: Any) -> int:
+             csv_path: str | None, plant_integrator: str, plant_steps: int, plot: str | None,
+             **problem: Any) -> int:
     """Run the problem's MPC in closed loop against a plant."""
 
     from impactc import pipeline
@@ -82,9 +90,11 @@ def simulate(file: str, duration: float | None, steps: int | None, plant: str | 
     dist = _disturbance(disturbance, nlp.problem.model.nu)
     if sys.stderr.isatty() and count > 50:
         with click.progressbar(length=count, label="simulating", file=sys.stderr) as bar:
-            result = pipeline.simulate(nlp, count, plant, schedule, dist, compiled, bar.update)
+            result = pipeline.simulate(nlp, count, plant, schedule, dist, compiled, bar.update,
+                                       plant_integrator, plant_steps)
     else:
-        result = pipeline.simulate(nlp, count, plant, schedule, dist, compiled)
+        result = pipeline.simulate(nlp, count, plant, schedule, dist, compiled, None,
+                                   plant_integrator, plant_steps)
     if csv_path:
         sim.write_csv(nlp, result, csv_path)
     if plot:

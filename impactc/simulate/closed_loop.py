@@ -22,19 +22,17 @@ import casadi as ca
 import numpy as np
 
 from impactc.diagnostics import Diagnostic, Position, did_you_mean
-from impactc.errors import Collector, ProblemError, UsageError
-from impactc.frontend.external_models import symbolic_type
-from impactc.frontend.model import build_model, time_names
+from impactc.errors import ProblemError, SolverFailure, UsageError
 from impactc.frontend.problem import U_PREV
-from impactc.frontend.schema import check_against_schema
-from impactc.frontend.source import ModelSource, load_source
+from impactc.frontend.source import load_source
 from impactc.registries import SOLVERS
+from impactc.simulate.plants import (
+    Plant,
+    PlantFailure,
+    transcription_plant,
+)
 from impactc.solve.solver import Solver, SolveResult
-from impactc.transcription.integrators import collocation
 from impactc.transcription.nlp import Nlp
-from impactc.transcription.point_functions import make_stage
-
-PLANT_SUBSTEPS = 20
 
 
 @dataclass(frozen=True)
@@ -107,113 +105,6 @@ def _scheduled_value_problem(problem: Any, name: str, value: Any) -> str | None:
     if not np.all(np.isfinite(array)):
         return f"the value of '{name}' must be finite"
     return None
-
-
-# a plant: (x, u, p, T) -> the state one sample time later (T: the controller's horizon)
-Plant = Callable[[np.ndarray, np.ndarray, np.ndarray, float], np.ndarray]
-
-
-def model_plant(nlp: Nlp, sample_time: float, substeps: int = PLANT_SUBSTEPS) -> Plant:
-    """The problem's model over one sample, by RK4 with many steps."""
-    problem = nlp.problem
-    model = problem.model
-    if model.nz:
-        return _dae_plant(nlp, sample_time)
-    ps = [ca.vec(p.symbol) for p in problem.parameters]
-    f = ca.Function("f", [model.x, model.u, ca.vertcat(model.symbolic(0, 1), *ps),
-                          problem.t, problem.T], [model.ode])
-    if model.discrete:  # its equations are the plant: one step per sample time T/N
-        return _discrete_plant(f, nlp.problem.nominal_T, nlp.stage_index[:, 0])
-    return _rk4_plant(f, sample_time, substeps, nlp)
-
-
-def _discrete_plant(f: ca.Function, T: float, stage0: np.ndarray) -> Plant:
-    def plant(xv: np.ndarray, uv: np.ndarray, p: np.ndarray, _: float) -> np.ndarray:
-        ps = p[stage0] if stage0.size else np.zeros(0)
-        return np.array(f(xv, uv, ps, 0.0, T)).ravel()
-    return plant
-
-
-def _rk4(f: ca.Function, dt: float, substeps: int, T: float) -> ca.Function:
-    """(x, u, ps) -> x after dt, by RK4 with ``substeps`` steps on f(x, u, ps, t, T)."""
-    x, u = ca.MX.sym("x", f.size1_in(0)), ca.MX.sym("u", f.size1_in(1))
-    ps = ca.MX.sym("ps", f.size1_in(2))
-    h, xk = dt / substeps, x
-    for i in range(substeps):
-        t = i * h
-        k1 = f(xk, u, ps, t, T)
-        k2 = f(xk + h / 2 * k1, u, ps, t + h / 2, T)
-        k3 = f(xk + h / 2 * k2, u, ps, t + h / 2, T)
-        k4 = f(xk + h * k3, u, ps, t + h, T)
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("plant", [x, u, ps], [xk])
-
-
-def _rk4_plant(f: ca.Function, dt: float, substeps: int, nlp: Nlp) -> Plant:
-    step = _rk4(f, dt, substeps, nlp.problem.nominal_T)
-    stage0 = nlp.stage_index[:, 0]
-
-    def plant(xv: np.ndarray, uv: np.ndarray, p: np.ndarray, T: float) -> np.ndarray:
-        return np.array(step(xv, uv, p[stage0] if stage0.size else np.zeros(0))).ravel()
-    return plant
-
-
-def _dae_plant(nlp: Nlp, dt: float) -> Plant:
-    integrator = collocation(make_stage(nlp.problem), 1, PLANT_SUBSTEPS, 3, "radau")
-    stage0 = nlp.stage_index[:, 0]
-    z0 = np.zeros(nlp.problem.model.nz)
-
-    def plant(x: np.ndarray, u: np.ndarray, p: np.ndarray, T: float) -> np.ndarray:
-        xf, _, _ = integrator(x, u, z0, p[stage0], 0.0, dt)
-        return np.array(xf).ravel()
-    return plant
-
-
-def file_plant(path: str, nlp: Nlp, sample_time: float) -> Plant:
-    """Another model file as plant: same differential states and controls, its own equations
-    (constants and default parameters)."""
-    source = load_source(path)
-    errors = check_against_schema(source, source.data, definition="model")
-    if errors:
-        raise ProblemError(errors)
-    collector = Collector()
-    where = ModelSource(source, ())
-    symbolic = symbolic_type((source.data.get("equations") or {}).get("external"),
-                             where.directory)
-    params = {p["name"]: symbolic.sym(p["name"], int(np.size(p["value"])))
-              for p in source.data.get("parameters") or []}
-    t, T = symbolic.sym("t"), symbolic.sym("T")
-    model = build_model(source.data, where, params, time_names(t, T, nlp.problem.method.N),
-                        collector)
-    collector.raise_if_errors()
-    assert model is not None
-    ours = nlp.problem.model
-    if [v.name for v in model.states] != [v.name for v in ours.states] or \
-            [v.name for v in model.controls] != [v.name for v in ours.controls]:
-        raise ProblemError([Diagnostic(Position(path, 1, 1), "the plant model must have the "
-                                       "problem's differential states and controls, in order")])
-    values = [np.ravel(np.asarray(p["value"], dtype=float))
-              for p in source.data.get("parameters") or []]
-    default = np.concatenate(values) if values else np.zeros(0)
-    f = ca.Function("f", [model.x, model.u, ca.vertcat(symbolic(0, 1), *params.values()), t, T],
-                    [model.ode])
-    if model.discrete:
-        return lambda xv, uv, p, T: np.array(f(xv, uv, default, 0.0, T)).ravel()
-    step = _rk4(f, sample_time, PLANT_SUBSTEPS, 0.0)
-    return lambda xv, uv, p, T: np.array(step(xv, uv, default)).ravel()
-
-
-def transcription_plant(nlp: Nlp) -> Plant:
-    """The model over one sample time T/N by the transcription's own integrator: what the
-    exported C API's simulate computes (T is the solution's horizon when it is free)."""
-    stage0 = nlp.stage_index[:, 0]
-    z0 = nlp.guess_Z[:, 0]
-
-    def plant(x: np.ndarray, u: np.ndarray, p: np.ndarray, T: float) -> np.ndarray:
-        ps0 = p[stage0] if stage0.size else np.zeros(0)
-        xf, _, _ = nlp.simulator(x, u, z0, ps0, 0.0, T)
-        return np.array(xf).ravel()
-    return plant
 
 
 class CasadiController:
@@ -344,7 +235,15 @@ def simulate(nlp: Nlp, steps: int, controller: Any, plant: Plant, p: np.ndarray,
         applied = np.array(u, dtype=float)
         if disturbance is not None and t >= disturbance[1] - 1e-12:
             applied = applied + disturbance[0]
-        x = plant(x, applied, p, controller.horizon)
+        try:
+            x = plant(x, applied, p, controller.horizon)
+        except PlantFailure as failure:
+            raise SolverFailure(f"the plant, at step {k} (t = {t:.6g} s): {failure}") from None
+        if not np.all(np.isfinite(x)):
+            raise SolverFailure(f"the plant's state is not finite after step {k} (t = "
+                                f"{t + dt:.6g} s): a stiff model needs an implicit integrator "
+                                "(--plant-integrator cvodes, or idas for a DAE) or more "
+                                "--plant-steps")
         if problem.previous is not None:  # previous(u) at the next solve: what was applied
             controller.set_parameter(U_PREV, np.array(u, dtype=float))
         X.append(x)

@@ -127,3 +127,59 @@ def test_a_hello_world_without_a_measured_state_prints_no_final_state(builds) ->
     out = subprocess.run([str(folder / "hello_world_min_time")], cwd=folder,
                          capture_output=True, text=True, check=True).stdout
     assert "step  0: status 0" in out and "final state" not in out
+
+
+# -- the plant's integrator ---------------------------------------------------------------------
+
+STIFF = """\
+impactc: 1
+name: stiff
+model:
+  differential_states: [{name: y}]
+  controls: [{name: v}]
+  equations: {inline: {ode: {y: -100000*(y - v)}}}
+parameters:
+  y_meas: {value: [1.0]}
+horizon: {T: 1.0}
+objective: {integral: y**2 + 0.1*v**2}
+constraints:
+  - {at: t0, expr: y == y_meas}
+  - {expr: -1 <= v <= 1}
+method: {type: multiple_shooting, N: 10, integrator: collocation}
+solver: {name: ipopt}
+"""
+
+
+def test_a_stiff_plant_is_stopped_with_a_reason_and_integrated_by_cvodes(tmp_path: Path) -> None:
+    from impactc.frontend.overrides import Overrides
+    from impactc.pipeline import compile_nlp
+    from impactc.simulate.plants import model_plant
+    path = tmp_path / "stiff.yaml"
+    path.write_text(STIFF)
+    rk4 = run_cli("simulate", str(path), "--steps", "5")
+    assert rk4.returncode == 3
+    assert "the plant's state is not finite after step" in rk4.stderr
+    assert "--plant-integrator cvodes" in rk4.stderr
+    ok = run_cli("simulate", str(path), "--steps", "5", "--plant-integrator", "cvodes")
+    assert ok.returncode == 0 and "failed steps: 0" in ok.stdout, ok.stderr
+    # one sample by cvodes against the exact solution v + (y - v) exp(-k dt)
+    nlp = compile_nlp(path, Overrides())
+    plant = model_plant(nlp, 0.1, integrator="cvodes")
+    y = plant(np.array([1.0]), np.array([0.3]), nlp.p_default, 1.0)
+    assert y[0] == pytest.approx(0.3 + 0.7 * np.exp(-1e4), abs=1e-8)
+
+
+def test_idas_integrates_the_dae_plant_as_the_collocation_plant_does() -> None:
+    from impactc.errors import UsageError
+    from impactc.simulate.plants import model_plant
+    nlp = nlp_of("cart_pendulum_dae")
+    dt = nlp.problem.sample_time
+    x = np.asarray(nlp.problem.parameter(nlp.problem.x_current).values[0], dtype=float)
+    x = x.ravel() + 0.1
+    u = np.array([1.5])
+    fine = model_plant(nlp, dt, substeps=200)(x, u, nlp.p_default, nlp.problem.nominal_T)
+    idas = model_plant(nlp, dt, integrator="idas")(x, u, nlp.p_default,
+                                                   nlp.problem.nominal_T)
+    np.testing.assert_allclose(idas, fine, rtol=1e-6, atol=1e-8)
+    with pytest.raises(UsageError, match="use idas"):
+        model_plant(nlp, dt, integrator="cvodes")
