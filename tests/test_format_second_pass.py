@@ -183,3 +183,24 @@ def test_idas_integrates_the_dae_plant_as_the_collocation_plant_does() -> None:
     np.testing.assert_allclose(idas, fine, rtol=1e-6, atol=1e-8)
     with pytest.raises(UsageError, match="use idas"):
         model_plant(nlp, dt, integrator="cvodes")
+
+
+# -- slacks per component -----------------------------------------------------------------------
+
+def test_the_slacks_of_a_vector_soft_constraint_are_reported_entry_by_entry(
+        tmp_path: Path) -> None:
+    """x >= vertcat(-2.5, -20), soft, on the motor: theta's entry and omega's, each the violation the
+    solution has, computed here from its trajectory."""
+    from test_format_features import edited, solve_file
+    path = edited(tmp_path, "motor", (
+        "constraints:", "constraints:\n  - {expr: 'x >= vertcat(-2.5, -20)', soft: {linear: 0.01, "
+        "quadratic: 0.05}}"))
+    nlp, result = solve_file(path, N=20)
+    (report,) = result.to_json(nlp)["slacks"]
+    violation = np.maximum(0, np.array([[-2.5], [-20.0]]) - result.X)  # (2, N + 1)
+    assert violation[0].max() > 0.1 and violation[1].max() > 1.0  # both entries are violated
+    entries = np.array(report["below_entries"])
+    assert entries.shape == (21, 2)
+    np.testing.assert_allclose(entries, violation.T, atol=1e-6)
+    np.testing.assert_allclose(report["below"], violation.sum(axis=0), atol=1e-6)
+    assert report["above_entries"] == [[0.0, 0.0]] * 21

@@ -110,21 +110,27 @@ class SolveResult:
                 "N": nlp.N, **self.trajectories(nlp), **self.slacks(nlp)}
 
     def slacks(self, nlp: Nlp) -> dict[str, Any]:
-        """Per soft constraint, its slacks at each grid point where it holds (summed over its
-        entries): how far below its lower bound and above its upper bound the solution is."""
+        """Per soft constraint, its slacks at each grid point where it holds: how far below its
+        lower bound and above its upper bound the solution is, summed over its entries
+        ("below", "above") and entry by entry ("below_entries", "above_entries": one list of
+        the constraint's entries per grid point)."""
         if not nlp.slacks:
             return {}
-        grouped: dict[int, dict[int, list[float]]] = {}
-        for i, k, _, side, index in nlp.slacks:
-            point = grouped.setdefault(i, {}).setdefault(k, [0.0, 0.0])
-            point[0 if side == "lower" else 1] += float(self.w[index])
+        grouped: dict[int, dict[int, np.ndarray]] = {}
+        for i, k, j, side, index in nlp.slacks:
+            size = int(nlp.problem.constraints[i].expr.shape[0])
+            point = grouped.setdefault(i, {}).setdefault(k, np.zeros((2, size)))
+            point[0 if side == "lower" else 1, j] += float(self.w[index])
         out = []
         for i, points in sorted(grouped.items()):
             c = nlp.problem.constraints[i]
             ks = sorted(points)
+            below, above = (np.array([points[k][side] for k in ks]) for side in (0, 1))
             out.append({"constraint": c.text, "line": c.position.line, "grid_points": ks,
-                        "below": _finite_list(np.array([points[k][0] for k in ks])),
-                        "above": _finite_list(np.array([points[k][1] for k in ks]))})
+                        "below": _finite_list(below.sum(axis=1)),
+                        "above": _finite_list(above.sum(axis=1)),
+                        "below_entries": [_finite_list(row) for row in below],
+                        "above_entries": [_finite_list(row) for row in above]})
         return {"slacks": out}
 
 
