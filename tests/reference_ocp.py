@@ -39,6 +39,8 @@ class Ocp:
     # path constraints (expr(x, u), lo, hi) that hold inside each interval too: where its
     # integration steps meet, or at its collocation points (also give them in path)
     path_inner: list[tuple[Fn, float, float]] = field(default_factory=list)
+    inner_all_but_last: bool = False  # path_inner not inside the last interval (do-mpc's)
+    inner_skip_end: bool = False  # path_inner not at a collocation point that is x_{k+1}
     stage_sum_h: Fn | None = None  # (x, u, h): a sum term with the interval length h = T/N
     terminal: Fn | None = None  # (x, T)
     x0: Any = None  # x(0) == x0
@@ -128,7 +130,10 @@ def solve(ocp: Ocp, method: str = "rk4", steps: int = 1, degree: int = 3,
                     zj = Zc[:, j] if ocp.nz else None
                     tj = te + tau[j] * he
                     opti.subject_to(he * ocp.ode(Xc[:, j], U[:, k], zj, tj) == pts @ C[:, j])
-                    for expr, lo, hi in ocp.path_inner:  # at every collocation point
+                    at_end = m == steps - 1 and j == degree - 1 and abs(tau[j] - 1) < 1e-12
+                    skip = (ocp.inner_all_but_last and k == N - 1) or \
+                        (ocp.inner_skip_end and at_end)
+                    for expr, lo, hi in [] if skip else ocp.path_inner:  # collocation points
                         opti.subject_to(opti.bounded(lo, expr(Xc[:, j], U[:, k]), hi))
                     if ocp.nz:
                         opti.subject_to(ocp.alg(Xc[:, j], U[:, k], zj, tj) == 0)

@@ -5,6 +5,7 @@ simulate` runs (feeding previous(u) back, printing the state they propagate)."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 import subprocess
@@ -189,8 +190,8 @@ def test_idas_integrates_the_dae_plant_as_the_collocation_plant_does() -> None:
 
 def test_the_slacks_of_a_vector_soft_constraint_are_reported_entry_by_entry(
         tmp_path: Path) -> None:
-    """x >= vertcat(-2.5, -20), soft, on the motor: theta's entry and omega's, each the violation the
-    solution has, computed here from its trajectory."""
+    """x >= vertcat(-2.5, -20), soft, on the motor: theta's entry and omega's, each the
+    violation the solution has, computed here from its trajectory."""
     from test_format_features import edited, solve_file
     path = edited(tmp_path, "motor", (
         "constraints:", "constraints:\n  - {expr: 'x >= vertcat(-2.5, -20)', soft: {linear: 0.01, "
@@ -204,3 +205,61 @@ def test_the_slacks_of_a_vector_soft_constraint_are_reported_entry_by_entry(
     np.testing.assert_allclose(entries, violation.T, atol=1e-6)
     np.testing.assert_allclose(report["below"], violation.sum(axis=0), atol=1e-6)
     assert report["above_entries"] == [[0.0, 0.0]] * 21
+
+
+# -- which intervals a grid: integrator constraint covers ---------------------------------------
+
+DESCENT = """\
+impactc: 1
+name: descent
+model:
+  differential_states: [{name: p}]
+  controls: [{name: w}]
+  equations: {inline: {ode: {p: w}}}
+horizon: {T: 1.0}
+objective:
+  integral: 0.1*w**2
+  terminal: 100*(p + 1)**2
+constraints:
+  - {at: t0, expr: p == 1}
+  - {expr: -5 <= w <= 5}
+  - {expr: p >= 0, grid: integrator, include_last: false INTERVALS}
+method: {type: direct_collocation, N: 10, degree: 3, scheme: radau}
+solver: {name: ipopt}
+"""
+
+
+@pytest.mark.parametrize("intervals", ["all", "all_but_last"])
+def test_the_intervals_a_grid_integrator_constraint_covers(tmp_path: Path,
+                                                          intervals: str) -> None:
+    """p >= 0 at every grid point but x_N and inside the intervals, against Opti: `all`
+    bounds the last interval's points inside it (not x_N, Radau's last point, which
+    include_last: false leaves free), `all_but_last` leaves that interval free."""
+    import reference_ocp as ref
+    from test_format_features import solve_file
+    path = tmp_path / "descent.yaml"
+    path.write_text(DESCENT.replace(" INTERVALS", f", intervals: {intervals}"))
+    nlp, result = solve_file(path)
+    bound = (lambda x, u: x[0], 0.0, np.inf)
+    ocp = ref.Ocp(nx=1, nu=1, N=10, T=1.0, ode=lambda x, u, z, t: u,
+                  integral=lambda x, u, z, t: 0.1 * u ** 2,
+                  terminal=lambda x, T: 100 * (x[0] + 1) ** 2, x0=[1.0], u_bounds=(-5, 5),
+                  path=[(*bound, True, False)], path_inner=[bound],
+                  inner_all_but_last=intervals == "all_but_last", inner_skip_end=True)
+    expected, X, _ = ref.solve(ocp, method="collocation", degree=3, scheme="radau")
+    assert result.objective == pytest.approx(expected, rel=1e-7)
+    assert result.X[0, -1] < -0.05  # x_N left free in both: include_last: false
+    other = ref.solve(dataclasses.replace(ocp, inner_all_but_last=not ocp.inner_all_but_last),
+                      method="collocation", degree=3, scheme="radau")[0]
+    assert abs(other - expected) > 1e-3  # the last interval's inner points matter here
+
+
+def test_intervals_without_grid_integrator_is_a_positioned_error(tmp_path: Path) -> None:
+    path = tmp_path / "descent.yaml"
+    text = DESCENT.replace(", grid: integrator, include_last: false INTERVALS",
+                           ", intervals: all_but_last")
+    path.write_text(text)
+    result = run_cli("check", str(path))
+    line = text.splitlines().index(next(s for s in text.splitlines() if "intervals" in s)) + 1
+    assert result.returncode == 1 and f"descent.yaml:{line}:" in result.stderr
+    assert "add grid: integrator" in result.stderr

@@ -41,7 +41,12 @@ def build_constraints(src: Source, data: dict, scope: dict[str, Any], with_previ
                       include_first=spec.get("include_first", True),
                       include_last=spec.get("include_last", True),
                       soft=_soft(src, ("constraints", i, "soft"), spec.get("soft"), errors),
-                      grid=_constraint_grid(src, i, spec, model, errors))
+                      grid=_constraint_grid(src, i, spec, model, errors),
+                      intervals=spec.get("intervals", "all"))
+        if "intervals" in spec and common["grid"] != "integrator":
+            errors.error(src.key_pos(("constraints", i, "intervals")), "'intervals' says "
+                         "inside which intervals a grid: integrator constraint holds; this "
+                         "one holds at the grid points only (add grid: integrator)")
         if spec.get("at", "path") != "path" and ("include_first" in spec or
                                                  "include_last" in spec):
             key = "include_first" if "include_first" in spec else "include_last"

@@ -137,6 +137,7 @@ class Constraint:
     include_last: bool = True
     soft: tuple[float, float] | None = None  # (linear, quadratic) weights of its slacks
     grid: str = "control"  # "integrator": also at the integrator's points inside each interval
+    intervals: str = "all"  # with grid integrator: "all_but_last" leaves out the last one's
 
 
 @dataclass(frozen=True)

@@ -44,10 +44,22 @@ def shooting_interval(stage: Stage, method: Method) -> Interval:
         return xf, qf, ca.DM(0, 1)
     symbolic = ca.MX if method.integrator == "collocation" else stage.symbolic
     inner, count = _inner_points(stage, method)
+    inside = _inside(method, count)
 
     def points(x: Any, u: Any, z: Any, local: dict, params: Any, t0: Any, T: Any):
-        return inner(x, u, z, params, t0, T)
-    return Interval((), step, integrator, symbolic, points if inner else None, count)
+        X, Z, times = inner(x, u, z, params, t0, T)
+        return X[:, inside], Z[:, inside] if Z.shape[1] else Z, times[:, inside]
+    return Interval((), step, integrator, symbolic, points if inner else None, len(inside))
+
+
+def _inside(method: Method, count: int) -> list[int]:
+    """The inner points that are not the interval's end: Radau's last collocation point is
+    x_{k+1}, where a path constraint holds as at its grid point (include_last deciding for
+    x_N): counted once, there."""
+    radau_end = method.integrator == "collocation" or method.type == "direct_collocation"
+    last_is_end = radau_end and abs(float(ca.collocation_points(method.degree,
+                                                                 method.scheme)[-1]) - 1) < 1e-12
+    return [c for c in range(count) if not (last_is_end and c == count - 1)]
 
 
 def _inner_points(stage: Stage, method: Method) -> tuple[ca.Function | None, int]:
@@ -90,13 +102,15 @@ def collocation_interval(stage: Stage, method: Method) -> Interval:
                 start = x_end
         return start, quad, ca.vertcat(*residuals)
     tau = ca.collocation_points(d, method.scheme)
+    inside = _inside(method, d * M)
 
     def points(x: Any, u: Any, z: Any, local: dict, params: Any, t0: Any, T: Any):
         h = T / N / M
         times = ca.horzcat(*[t0 + (m + tau[j]) * h for m in range(M) for j in range(d)])
-        return local["xc"], local.get("zc", ca.DM(0, d * M)), times
+        zc = local.get("zc", ca.DM(0, d * M))
+        return local["xc"][:, inside], zc[:, inside] if zc.shape[1] else zc, times[:, inside]
     simulator = integrators.collocation(stage, N, M, d, method.scheme)
-    return Interval(blocks, step, simulator, stage.symbolic, points, d * M)
+    return Interval(blocks, step, simulator, stage.symbolic, points, len(inside))
 
 
 INTERVALS: dict[str, Callable[[Stage, Method], Interval]] = {

@@ -29,6 +29,7 @@ class Placement:
     interval_end: bool  # the last interval: it also holds z_N and evaluates grid point N
     here: tuple[int, ...]  # constraint indices at this grid point
     next: tuple[int, ...]  # constraint indices at grid point N, evaluated here
+    inner: tuple[int, ...] = ()  # constraint indices at this interval's inner points
 
 
 class Placer:
@@ -78,7 +79,11 @@ class Placer:
                     nxt.append(i)
         interval_end = k == N - 1 and bool(nxt or self.problem.model.nz or
                                            self.terminal_needs_interval)
-        return Placement(k == 0, k == N, interval_end, tuple(here), tuple(nxt))
+        # a `grid: integrator` constraint at the points inside interval k (all_but_last: not
+        # inside the last one, as do-mpc has it)
+        inner = tuple(i for i, c in enumerate(cons) if c.grid == "integrator" and k < N and
+                      not (c.intervals == "all_but_last" and k == N - 1))
+        return Placement(k == 0, k == N, interval_end, tuple(here), tuple(nxt), inner)
 
     def name(self, placement: Placement) -> str:
         parts = ["first" if placement.first else ""] + \

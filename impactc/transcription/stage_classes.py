@@ -125,7 +125,7 @@ class ClassBuilder:
         for i in place.here:
             cost = cost + self._constraint(i, parts, here, point)
         if not place.last and self.interval.points is not None:
-            cost = cost + self._inner(parts, local, point)
+            cost = cost + self._inner(parts, local, point, place)
         if place.interval_end:
             params_N = ps[self.nps0: 2 * self.nps0]
             z_N = get("z_next", (m.nz,))
@@ -211,27 +211,26 @@ class ClassBuilder:
                 total = total + self._point(term.kind, [term.expr], at)[0]
         return total
 
-    def _inner(self, parts: _Collected, local: dict, at: GridPoint) -> Any:
+    def _inner(self, parts: _Collected, local: dict, at: GridPoint, place: Placement) -> Any:
         """The `grid: integrator` constraints at the interval's inner points, as rows."""
         assert self.interval.points is not None
         X, Z, times = self.interval.points(at.x, at.u, at.z, local, at.params, at.t, at.T)
         cost = ca.DM(0)
-        for i in self._inner_constraints():
+        for i in self._inner_constraints(place):
             for j in range(self.interval.n_points):
                 inner = replace(at, x=X[:, j], z=Z[:, j], t=times[j])
                 cost = cost + self._constraint(i, parts, {}, inner)
         return cost
 
-    def _inner_constraints(self) -> list[int]:
-        return [i for i, c in enumerate(self.problem.constraints)
-                if c.grid == "integrator" and self.interval.points is not None]
+    def _inner_constraints(self, place: Placement) -> list[int]:
+        return list(place.inner) if self.interval.points is not None else []
 
     def _slack_layout(self, place: Placement) -> list[tuple[int, int, str, bool]]:
         """The slacks of this class's soft constraints: (constraint, entry, side, at k = N);
         the inner points' slacks of an interval count to its grid point k."""
         cons, layout = self.problem.constraints, []
         inner = [] if place.last else \
-            [i for i in self._inner_constraints() for _ in range(self.interval.n_points)]
+            [i for i in self._inner_constraints(place) for _ in range(self.interval.n_points)]
         # in the order the stage takes them: its grid point, the inner points, grid point N
         for i, at_N in [(i, False) for i in place.here] + [(i, False) for i in inner] + \
                 [(i, True) for i in place.next]:
