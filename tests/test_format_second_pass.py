@@ -263,3 +263,50 @@ def test_intervals_without_grid_integrator_is_a_positioned_error(tmp_path: Path)
     line = text.splitlines().index(next(s for s in text.splitlines() if "intervals" in s)) + 1
     assert result.returncode == 1 and f"descent.yaml:{line}:" in result.stderr
     assert "add grid: integrator" in result.stderr
+
+
+# -- T as an expression --------------------------------------------------------------------------
+
+T_EXPRESSION = """\
+impactc: 1
+name: th
+model:
+  differential_states: [{name: p}]
+  controls: [{name: w}]
+  constants: {inline: {omega0: 2.0}}
+  equations: {inline: {ode: {p: w}}}
+parameters:
+  p0: {value: [1.0]}
+horizon: {T: HORIZON}
+objective: {integral: p**2 + w**2}
+constraints:
+  - {at: t0, expr: p == p0}
+method: {type: multiple_shooting, N: 10}
+solver: {name: ipopt}
+"""
+
+
+def test_a_horizon_of_constants_is_that_number(tmp_path: Path) -> None:
+    from test_format_features import solve_file
+    (tmp_path / "a.yaml").write_text(T_EXPRESSION.replace("HORIZON", "2*pi/omega0"))
+    (tmp_path / "b.yaml").write_text(T_EXPRESSION.replace("HORIZON", repr(np.pi)))
+    nlp, expression = solve_file(tmp_path / "a.yaml")
+    _, number = solve_file(tmp_path / "b.yaml")
+    assert nlp.problem.horizon.value == np.pi
+    assert expression.objective == pytest.approx(number.objective, rel=1e-12)
+
+
+@pytest.mark.parametrize("horizon, message", [
+    ("2*p0", "takes constants and numbers only; for a horizon that is a run-time parameter "
+             "(p0), use T: {parameter: NAME}"),
+    ("-omega0", "must be a finite positive number"),
+    ("omega1", "unknown name 'omega1' (did you mean 'omega0'?)"),
+])
+def test_a_horizon_expression_that_cannot_be_is_a_positioned_error(tmp_path: Path,
+                                                                    horizon: str,
+                                                                    message: str) -> None:
+    path = tmp_path / "th.yaml"
+    path.write_text(T_EXPRESSION.replace("HORIZON", horizon))
+    result = run_cli("check", str(path))
+    assert result.returncode == 1 and "th.yaml:10:" in result.stderr
+    assert message in result.stderr, result.stderr

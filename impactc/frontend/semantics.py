@@ -76,7 +76,7 @@ def build_problem(validated: ValidatedInput) -> Problem:
     previous = symbolic.sym("previous_u", model.nu)
     with_previous = {**scope, PREVIOUS: {"u": previous, **{v.name: previous[i] for i, v in
                                                            enumerate(model.controls)}}}
-    horizon = _horizon(src, data, parameters, errors)
+    horizon = _horizon(src, data, parameters, errors, model.constants)
     objective = _objective(src, data, scope, with_previous, model.discrete, errors)
     constraints = build_constraints(src, data, scope, with_previous, model, horizon, T, previous,
                                errors)
@@ -278,8 +278,12 @@ def _fit(array: np.ndarray, shape: tuple[int, int]) -> np.ndarray | None:
 # -- horizon, guesses, objective --
 
 def _horizon(src: Source, data: dict, parameters: tuple[Parameter, ...],
-             errors: Collector) -> Horizon:
+             errors: Collector, constants: Any = None) -> Horizon:
     spec = (data.get("horizon") or {"T": 1.0})["T"]
+    if isinstance(spec, str):
+        spec = _constant_horizon(src, spec, parameters, constants or {}, errors)
+        if spec is None:
+            return Horizon("fixed", value=1.0)
     if not isinstance(spec, dict):
         if not (math.isfinite(float(spec)) and float(spec) > 0):
             errors.error(src.pos(("horizon", "T")), f"the horizon T must be a finite positive "
@@ -307,6 +311,28 @@ def _horizon(src: Source, data: dict, parameters: tuple[Parameter, ...],
                      f"the guess {horizon.guess} is outside [min, max] = "
                      f"[{horizon.min}, {horizon.max}]")
     return horizon
+
+
+def _constant_horizon(src: Source, text: str, parameters: tuple[Parameter, ...],
+                      constants: Any, errors: Collector) -> float | None:
+    """T as an expression of the model's constants (and pi): its value, or None after an
+    error. An expression of parameters is refused, naming {parameter: name}."""
+    where = ("horizon", "T")
+    names = {p.name for p in parameters}
+    scope = {name: value for name, value in dict(constants).items()}
+    try:
+        expr = parse_expression(text, {**scope, **{n: ca.SX.sym(n) for n in names}})
+    except ExprError as err:
+        report_expression_error(src, where, err, errors)
+        return None
+    used = sorted(s.name() for s in ca.symvar(expr) if s.name() in names) \
+        if isinstance(expr, ca.SX) else []
+    if used or not (isinstance(expr, ca.DM) or expr.is_constant()):
+        errors.error(src.pos(where), "T as an expression takes constants and numbers only; for "
+                     f"a horizon that is a run-time parameter{' (' + used[0] + ')' if used else ''}"
+                     ", use T: {parameter: NAME}")
+        return None
+    return float(ca.evalf(expr))
 
 
 def _with_u_prev(src: Source, data: dict, model: Model, parameters: tuple[Parameter, ...],
