@@ -208,3 +208,19 @@ def test_a_worker_killed_mid_campaign_loses_no_sample(dask_cluster) -> None:
     assert killed and not outcome.interrupted
     assert [r.index for r in outcome.results] == list(range(10))  # every sample, once
     assert {r.worker for r in outcome.results} <= {"w1", "w2"}
+
+
+@pytest.mark.c
+@pytest.mark.slow
+def test_a_campaign_runs_the_exported_controller_when_asked(sqp_folders, tmp_path: Path) -> None:
+    """--compiled: the deployed C (impactc_sqp, through its bindings) in every sample; its
+    closed-loop costs are the Python controller's, to the solvers' tolerance."""
+    from impactc.campaign import run
+    folder = sqp_folders["motor"]
+    python = run(motor_campaign(samples=3, steps=6), workers=1)
+    from impactc.pipeline import load_problem
+    compiled = plans.plan(MOTOR, load_problem(MOTOR), 3, 7, 6, VARY, NOISE, str(folder))
+    c = run(compiled, workers=1)
+    for a, b in zip(python.results, c.results, strict=True):
+        assert a.values == b.values
+        assert b.cost == pytest.approx(a.cost, rel=1e-6)
