@@ -72,7 +72,8 @@ def simulate(nlp: Nlp, steps: int, plant_file: str | None, schedule_file: str | 
     controller = closed_loop.CompiledController(Path(compiled), nlp, p) if compiled else \
         closed_loop.CasadiController(nlp, p)
     dt = nlp.problem.sample_time
-    plant = plants.file_plant(plant_file, nlp, dt) if plant_file else \
+    plant = plants.file_plant(plant_file, nlp, dt, plant_integrator, plant_steps) \
+        if plant_file else \
         plants.model_plant(nlp, dt, plant_steps, plant_integrator)
     events = closed_loop.load_schedule(schedule_file, nlp.problem) if schedule_file else []
     return closed_loop.simulate(nlp, steps, controller, plant, p, events, disturbance,

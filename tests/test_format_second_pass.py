@@ -310,3 +310,15 @@ def test_a_horizon_expression_that_cannot_be_is_a_positioned_error(tmp_path: Pat
     result = run_cli("check", str(path))
     assert result.returncode == 1 and "th.yaml:10:" in result.stderr
     assert message in result.stderr, result.stderr
+
+
+def test_a_plant_file_takes_the_plant_integrator_too() -> None:
+    from impactc.simulate.plants import file_plant
+    nlp = nlp_of("motor")
+    path = str(ROOT / "examples" / "tour" / "motor_plant.yaml")
+    dt = nlp.problem.sample_time
+    x, u = np.array([0.3, -2.0]), np.array([1.5])
+    rk4 = file_plant(path, nlp, dt, substeps=200)(x, u, nlp.p_default, 0.0)
+    cvodes = file_plant(path, nlp, dt, integrator="cvodes")(x, u, nlp.p_default, 0.0)
+    np.testing.assert_allclose(cvodes, rk4, rtol=1e-7, atol=1e-9)
+    assert not np.allclose(rk4, x)  # it moved

@@ -92,18 +92,27 @@ def _sundials_plant(nlp: Nlp, dt: float, method: str) -> Plant:
            "ode": ca.substitute(model.ode, problem.T, T)}
     if model.nz:
         dae.update(z=model.z, alg=ca.substitute(model.alg, problem.T, T))
-    step = ca.integrator("plant", method, dae, 0.0, dt, {"abstol": 1e-10, "reltol": 1e-8})
+    step = _sundials(method, dae, dt)
     stage0 = nlp.stage_index[:, 0]
     z0 = nlp.guess_Z[:, 0] if model.nz else np.zeros(0)
 
     def plant(x: np.ndarray, u: np.ndarray, p: np.ndarray, T: float) -> np.ndarray:
-        ps0 = p[stage0] if stage0.size else np.zeros(0)
+        return step(x, u, p[stage0] if stage0.size else np.zeros(0), z0)
+    return plant
+
+
+def _sundials(method: str, dae: dict, dt: float) -> Callable[..., np.ndarray]:
+    """(x, u, ps, z0) -> x one sample later, by SUNDIALS; a failure is a PlantFailure."""
+    integrator = ca.integrator("plant", method, dae, 0.0, dt,
+                               {"abstol": 1e-10, "reltol": 1e-8})
+
+    def step(x: np.ndarray, u: np.ndarray, ps: np.ndarray, z0: np.ndarray) -> np.ndarray:
         try:
-            out = step(x0=x, p=np.concatenate([np.ravel(u), ps0]), z0=z0)
+            out = integrator(x0=x, p=np.concatenate([np.ravel(u), ps]), z0=z0)
         except RuntimeError as err:
             raise PlantFailure(f"{method} failed: {str(err).splitlines()[-1]}") from None
         return np.array(out["xf"]).ravel()
-    return plant
+    return step
 
 
 class PlantFailure(Exception):
@@ -121,7 +130,8 @@ def _dae_plant(nlp: Nlp, dt: float, substeps: int = PLANT_SUBSTEPS) -> Plant:
     return plant
 
 
-def file_plant(path: str, nlp: Nlp, sample_time: float) -> Plant:
+def file_plant(path: str, nlp: Nlp, sample_time: float, integrator: str = "rk4",
+               substeps: int = PLANT_SUBSTEPS) -> Plant:
     """Another model file as plant: same differential states and controls, its own equations
     (constants and default parameters)."""
     source = load_source(path)
@@ -151,7 +161,13 @@ def file_plant(path: str, nlp: Nlp, sample_time: float) -> Plant:
                     [model.ode])
     if model.discrete:
         return lambda xv, uv, p, T: np.array(f(xv, uv, default, 0.0, T)).ravel()
-    step = _rk4(f, sample_time, PLANT_SUBSTEPS, 0.0)
+    if integrator != "rk4":  # an ODE plant file (its algebraic states are not supported)
+        dae = {"x": model.x, "p": ca.vertcat(model.u, *params.values()), "t": t,
+               "ode": ca.substitute(model.ode, T, ca.DM(0.0))}
+        sundials = _sundials("cvodes" if integrator == "idas" else integrator, dae,
+                             sample_time)
+        return lambda xv, uv, p, _: sundials(xv, uv, default, np.zeros(0))
+    step = _rk4(f, sample_time, substeps, 0.0)
     return lambda xv, uv, p, T: np.array(step(xv, uv, default)).ravel()
 
 
