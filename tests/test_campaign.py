@@ -218,8 +218,12 @@ def test_a_campaign_runs_the_exported_controller_when_asked(sqp_folders, tmp_pat
     from impactc.campaign import run
     folder = sqp_folders["motor"]
     python = run(motor_campaign(samples=3, steps=6), workers=1)
+    from impactc.frontend.overrides import Overrides
     from impactc.pipeline import load_problem
-    compiled = plans.plan(MOTOR, load_problem(MOTOR), 3, 7, 6, VARY, NOISE, str(folder))
+    # the folder was built with --solver impactc_sqp: the campaign names the same problem
+    overrides = (("solver", "impactc_sqp"),)
+    compiled = plans.plan(MOTOR, load_problem(MOTOR, Overrides(solver="impactc_sqp")), 3, 7, 6,
+                          VARY, NOISE, str(folder), overrides)
     c = run(compiled, workers=1)
     for a, b in zip(python.results, c.results, strict=True):
         assert a.values == b.values
