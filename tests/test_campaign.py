@@ -100,6 +100,7 @@ def test_bad_campaign_input_is_a_message_and_exit_2(tmp_path: Path, arguments: l
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_exit_2_within_seconds(tmp_path: Path) -> None:
     start = time.monotonic()
     result = run_cli("campaign", MOTOR, "--samples", "2", "--steps", "2", "--scheduler",

@@ -394,6 +394,7 @@ def test_a_bound_at_the_collocation_points_matches_casadis_example(tmp_path: Pat
     assert_same_objective(shooting.objective, expected)
 
 
+@pytest.mark.slow
 def test_a_bound_where_rk4_steps_meet(tmp_path: Path) -> None:
     path = tmp_path / "van_der_pol.yaml"
     path.write_text(VAN_DER_POL.replace("type: direct_collocation, N: 20, degree: 3",
@@ -441,6 +442,7 @@ def unscaled(tmp_path: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", solvers("ipopt", "impactc_sqp"))
 def test_scaling_keeps_the_optimum_in_physical_units(tmp_path: Path, solver: str) -> None:
     expected, X, _ = ref.solve(reactor(), steps=2)

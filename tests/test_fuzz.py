@@ -18,7 +18,8 @@ from impactc.transcription import transcribe
 from conftest import ROOT
 
 COUNT = int(os.environ.get("IMPACTC_FUZZ_COUNT", "300"))
-# in chunks, so that both cores share them; the first chunk is fast enough for test-fast
+# in chunks, so that both cores share them (make test; make test-fast has the corpus of
+# tests/invalid and the hostile inputs instead)
 CHUNKS = 12
 
 
@@ -29,8 +30,8 @@ def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return folder
 
 
-@pytest.mark.parametrize("chunk", [pytest.param(i, marks=[pytest.mark.slow] if i else [])
-                                   for i in range(CHUNKS)])
+@pytest.mark.slow
+@pytest.mark.parametrize("chunk", range(CHUNKS))
 def test_every_mutant_is_answered_with_diagnostics(scratch: Path, chunk: int) -> None:
     failures = []
     for name, text in mutants(COUNT, seed=20261214)[chunk::CHUNKS]:

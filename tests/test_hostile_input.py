@@ -69,6 +69,7 @@ def test_an_alias_bomb_is_refused(tmp_path: Path) -> None:
     assert result.returncode == 1 and "anchors and aliases" in result.stderr
 
 
+@pytest.mark.slow
 def test_an_objective_of_ten_thousand_terms_is_read(tmp_path: Path) -> None:
     terms = " + ".join(f"{i % 7 + 1}*v**2" for i in range(10_000))
     path = write(tmp_path, MOTOR.replace("integral: x.T @ Q @ x + v**2",

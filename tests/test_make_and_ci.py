@@ -119,6 +119,7 @@ def test_a_changed_model_file_rebuilds(tmp_path: Path) -> None:
 
 # -- many problems at once --
 
+@pytest.mark.slow
 def test_several_problems_build_in_parallel_and_the_worst_exit_wins(tmp_path: Path) -> None:
     root = project(tmp_path)
     (root / "problems" / "broken.yaml").write_text(
