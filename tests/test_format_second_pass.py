@@ -286,6 +286,14 @@ solver: {name: ipopt}
 """
 
 
+def test_a_horizon_that_names_a_parameter_is_that_parameter(tmp_path: Path) -> None:
+    from impactc.pipeline import load_problem
+    (tmp_path / "a.yaml").write_text(T_EXPRESSION.replace("HORIZON", "p0"))
+    (tmp_path / "b.yaml").write_text(T_EXPRESSION.replace("HORIZON", "{parameter: p0}"))
+    assert load_problem(tmp_path / "a.yaml").horizon == load_problem(tmp_path / "b.yaml").horizon
+    assert load_problem(tmp_path / "a.yaml").horizon.kind == "parameter"
+
+
 def test_a_horizon_of_constants_is_that_number(tmp_path: Path) -> None:
     from test_format_features import solve_file
     (tmp_path / "a.yaml").write_text(T_EXPRESSION.replace("HORIZON", "2*pi/omega0"))

@@ -18,7 +18,9 @@ from impactc.frontend.source import Source
 def build_horizon(src: Source, data: dict, parameters: tuple[Parameter, ...],
              errors: Collector, constants: Any = None) -> Horizon:
     spec = (data.get("horizon") or {"T": 1.0})["T"]
-    if isinstance(spec, str):
+    if isinstance(spec, str) and spec.strip() in {p.name for p in parameters}:
+        spec = {"parameter": spec.strip()}  # `T: Tp` is the parameter horizon {parameter: Tp}
+    elif isinstance(spec, str):
         spec = _constant_horizon(src, spec, parameters, constants or {}, errors)
         if spec is None:
             return Horizon("fixed", value=1.0)
