@@ -12,19 +12,19 @@ folders that every xdist worker shares (made by the controlling process), never 
 
 from __future__ import annotations
 
-import fcntl
 import os
 import shlex
 import shutil
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+
+from impactc.export.build import file_lock
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = sorted((ROOT / "problems").glob("*.yaml"))
@@ -199,17 +199,6 @@ def nlp_of(name: str, **overrides):
 
 
 # -- exported folders, built once per session ---------------------------------------------------
-
-@contextmanager
-def file_lock(path: Path) -> Iterator[None]:
-    """A lock that xdist's workers (separate processes) respect."""
-    with open(path, "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
 
 class Builds:
     """Exported folders by label, each built once per session whichever worker asks first.

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_success_means_solved import INTEGRATOR as PLAIN_INTEGRATOR
 
 from impactc.frontend.overrides import Overrides
 from impactc.pipeline import compile_nlp
@@ -177,15 +178,7 @@ def test_every_solver_says_which_of_its_statuses_are_success() -> None:
         [name for name, info in SOLVERS.items() if not info.success]
 
 
-INTEGRATOR = """impactc: 1
-name: chain
-model:
-  differential_states: [{name: p}]
-  controls: [{name: u}]
-  equations: {inline: {ode: {p: u}}}
-method: {N: 10}
-solver: {name: impactc_sqp}
-"""
+INTEGRATOR = PLAIN_INTEGRATOR + "solver: {name: impactc_sqp}\n"
 
 
 @pytest.mark.c

@@ -157,8 +157,7 @@ def campaign(file: str, samples: int, seed: int, steps: int | None, vary: tuple[
 def _campaign_output(output: str, inputs: list[str]) -> None:
     """The output folder: new, or a campaign's earlier one (never a folder of the user's)."""
     folder = Path(output)
-    for name in inputs:
-        _writable_output(str(folder / "summary.json"), "-o", [name])
+    _writable_output(str(folder / "summary.json"), "-o", inputs)
     if folder.exists() and (not folder.is_dir() or (any(folder.iterdir()) and not
                                                      (folder / "summary.json").is_file())):
         raise UsageError(f"-o {output}: the folder holds files that are not a campaign's "

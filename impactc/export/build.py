@@ -9,11 +9,11 @@ never written into.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import hashlib
 import json
 import os
-import re
 import shutil
 import tempfile
 import time
@@ -88,17 +88,22 @@ STAGING = ".impactc-staging-"  # a build's own folder while it works, removed af
 
 
 @contextmanager
-def folder_lock(output: Path) -> Iterator[None]:
-    """A lock on an output folder, held by a file in the temporary folder (never in the
-    user's): processes that build into one folder at once take turns."""
-    key = hashlib.sha256(str(output).encode()).hexdigest()[:20]
-    path = Path(tempfile.gettempdir()) / f"impactc-build-{key}.lock"
+def file_lock(path: Path) -> Iterator[None]:
+    """An exclusive lock held on the file at path (created if need be): the processes that
+    take it take turns."""
     with open(path, "a") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
         try:
             yield
         finally:
             fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def folder_lock(output: Path) -> contextlib.AbstractContextManager[None]:
+    """A lock on an output folder, held by a file in the temporary folder (never in the
+    user's): processes that build into one folder at once take turns."""
+    key = hashlib.sha256(str(output).encode()).hexdigest()[:20]
+    return file_lock(Path(tempfile.gettempdir()) / f"impactc-build-{key}.lock")
 
 
 def _build_staged(nlp: Nlp, backend: Backend, output: Path, owned: set[str], source_name: str,
@@ -256,7 +261,8 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
                     continue
                 report.hello_world[language] = output_text
         _compare_hello_worlds(report)
-        report.static_memory = toolchain.sizeof_struct(directory, nlp.problem.name)
+        report.static_memory = machines.struct_size(directory, nlp.problem.name,
+                                                    MACHINES["native"])
     # what the folder's Makefile makes is ours too, even when the user ran make later
     products = toolchain.make_products(nlp.problem.name, directory)
     files = sorted({p.name for p in directory.iterdir()} | set(products) | {MANIFEST})
@@ -304,28 +310,20 @@ def _build_for(machine: MachineInfo, name: str, directory: Path, report: BuildRe
     _compare_hello_worlds(report)
 
 
-_STEP = re.compile(r"step\s+(\d+): status (-?\d+), .*objective (\S+),")
-
-
-def _steps(output: str) -> list[tuple[int, int, float]]:
-    """(step, status, objective) of each line a hello world printed"""
-    return [(int(m[1]), int(m[2]), float(m[3])) for m in map(_STEP.search, output.splitlines())
-            if m]
-
-
 def _compare_hello_worlds(report: BuildReport) -> None:
     """The smoke run's verdict on the library: the first solve succeeded, the same in C as
     through the Python bindings. A later step of the demo's closed loop that fails is the
     MPC's matter, reported as a note."""
-    runs = {language: _steps(text) for language, text in report.hello_world.items()}
+    runs = {language: toolchain.hello_steps(text)
+            for language, text in report.hello_world.items()}
     firsts = {language: steps[0] for language, steps in runs.items() if steps}
     if len(firsts) == 2:
         (_, a), (_, b) = firsts.items()
-        if abs(a[2] - b[2]) > 1e-5 * (1 + abs(a[2])):
+        if abs(a.objective - b.objective) > 1e-5 * (1 + abs(a.objective)):
             raise BuildError(["hello worlds"], 1, f"the first solve differs between C and "
-                             f"Python: objective {a[2]} against {b[2]}")
+                             f"Python: objective {a.objective} against {b.objective}")
     for steps in runs.values():
-        failed = [(k, status) for k, status, _ in steps if status not in (0, 7)]
+        failed = [(s.step, s.status) for s in steps if s.status not in (0, 7)]
         if failed:
             k, status = failed[0]
             report.loop_note = (f"the hello world's closed loop did not solve step {k} "

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from impactc.errors import EnvironmentProblem
+from impactc.export.toolchain import hello_steps, run
 from impactc.registries import MachineInfo
 
 # where QEMU's MPS2 boards take their program: semihosting for the output and the exit code,
@@ -49,14 +50,10 @@ def qemu_package(machine: MachineInfo) -> str:
     return "qemu-system-arm" if machine.bare_metal else "qemu-user"
 
 
-_MICROSECONDS = re.compile(r"step\s+\d+: status -?\d+, \d+ iterations,\s+([0-9.]+) us")
-
-
 def instructions(hello_world_output: str) -> tuple[int, int] | None:
     """(the first solve's, the median later solve's) instructions, from a hello world run
     under -icount shift=0 (its microseconds times 1000)."""
-    times = [float(m[1]) for m in map(_MICROSECONDS.search, hello_world_output.splitlines())
-             if m]
+    times = [s.microseconds for s in hello_steps(hello_world_output)]
     if not times:
         return None
     later = times[1:] or times
@@ -93,7 +90,6 @@ def _tool(machine: MachineInfo, tool: str) -> str:
 
 
 def _library_sizes(directory: Path, name: str, machine: MachineInfo) -> tuple[int, int, int]:
-    from impactc.export.toolchain import run
     out = run([_tool(machine, "size"), "-t", f"lib{name}.a"], directory)
     total = [line.split() for line in out.splitlines() if line.rstrip().endswith("(TOTALS)")]
     text, data, bss = (int(v) for v in total[0][:3])
@@ -102,8 +98,7 @@ def _library_sizes(directory: Path, name: str, machine: MachineInfo) -> tuple[in
 
 def struct_size(directory: Path, name: str, machine: MachineInfo) -> int:
     """sizeof(<name>_struct) as the machine's compiler has it: an object of that size,
-    compiled (not run: it is another machine's), measured by nm."""
-    from impactc.export.toolchain import run
+    compiled (not run: it may be another machine's), measured by nm."""
     compiler = machine.compiler if machine.name != "native" else "cc"
     with tempfile.TemporaryDirectory() as scratch:
         probe = Path(scratch) / "probe.c"

@@ -6,10 +6,11 @@ on what impactc generated is a BuildError with the command's output (a bug: exit
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
-import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from impactc.errors import BuildError, EnvironmentProblem, SolverFailure
@@ -87,13 +88,21 @@ def make_products(name: str, directory: Path) -> list[str]:
                                                        f"hello_world_{name}"] + fmus)
 
 
-def sizeof_struct(directory: Path, name: str) -> int:
-    """The bytes of one controller (its whole memory), measured by the compiler itself."""
-    with tempfile.TemporaryDirectory() as scratch:
-        probe = Path(scratch) / "probe.c"
-        probe.write_text(f'#include <stdio.h>\n#include "{name}.h"\n'
-                         f'int main(void) {{ printf("%lu", (unsigned long)sizeof({name}_struct));'
-                         ' return 0; }\n')
-        run(["cc", "-std=c99", f"-I{directory}", "-o", str(Path(scratch) / "probe"),
-             str(probe)], directory)
-        return int(run([str(Path(scratch) / "probe")], directory))
+@dataclass(frozen=True)
+class HelloStep:
+    """One line a hello world prints: step k, its status, iterations, time and objective."""
+    step: int
+    status: int
+    iterations: int
+    microseconds: float
+    objective: float
+
+
+_STEP = re.compile(r"step\s+(\d+): status (-?\d+), (\d+) iterations,\s+([0-9.]+) us, "
+                   r"objective (\S+),")
+
+
+def hello_steps(output: str) -> list[HelloStep]:
+    """The steps of a hello world's output (C or Python: they print the same lines)."""
+    return [HelloStep(int(m[1]), int(m[2]), int(m[3]), float(m[4]), float(m[5]))
+            for m in map(_STEP.search, output.splitlines()) if m]

@@ -59,9 +59,8 @@ def _constant_horizon(src: Source, text: str, parameters: tuple[Parameter, ...],
     error. An expression of parameters is refused, naming {parameter: name}."""
     where = ("horizon", "T")
     names = {p.name for p in parameters}
-    scope = {name: value for name, value in dict(constants).items()}
     try:
-        expr = parse_expression(text, {**scope, **{n: ca.SX.sym(n) for n in names}})
+        expr = parse_expression(text, {**dict(constants), **{n: ca.SX.sym(n) for n in names}})
     except ExprError as err:
         report_expression_error(src, where, err, errors)
         return None

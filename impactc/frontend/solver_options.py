@@ -8,6 +8,7 @@ dictionary (ipopt's `ipopt: {...}`) is passed through, its numbers checked finit
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import casadi as ca
@@ -96,30 +97,28 @@ def problems(solver: str, options: dict[str, Any], qpsol: str = "",
         return []  # the solver's name is reported by itself
     if SOLVERS[solver].backend == "compiled":  # impactc's own: its options are its schema's
         return _schema_problems(options)
-    info, found = SOLVERS[solver], []
-    for name, value in options.items():
-        bad = non_finite(value, name)
-        found += bad
-        if bad:
-            continue
+    info = SOLVERS[solver]
+
+    def check(name: str, value: Any) -> str | None:
         if info.backend in ("nlpsol", "conic"):
             kind = _casadi_type(info.backend, solver, name)
             if kind is None:
                 hint = f"; {solver}'s own options go under its '{solver}' mapping" if \
                     _casadi_type(info.backend, solver, solver) == "OT_DICT" else ""
-                found.append(f"{solver} has no option '{name}'"
-                             f"{did_you_mean(name, _known_names(solver))}{hint}")
-            elif kind not in WRITABLE:
-                found.append(f"{solver}'s option '{name}' cannot be written in a problem file")
-            elif not _fits(kind, value):
-                found.append(f"{solver}'s option '{name}' takes {WRITABLE[kind]}, not "
-                             f"{value!r}")
-        elif name not in _settings(solver):
-            found.append(f"{solver} has no option '{name}'"
-                         f"{did_you_mean(name, _settings(solver))}")
-        elif not _like(_setting_default(solver, name), value):
-            found.append(f"{solver}'s option '{name}' takes a value like "
-                         f"{_setting_default(solver, name)!r}, not {value!r}")
+                return (f"{solver} has no option '{name}'"
+                        f"{did_you_mean(name, _known_names(solver))}{hint}")
+            if kind not in WRITABLE:
+                return f"{solver}'s option '{name}' cannot be written in a problem file"
+            if not _fits(kind, value):
+                return f"{solver}'s option '{name}' takes {WRITABLE[kind]}, not {value!r}"
+            return None
+        if name not in _settings(solver):
+            return f"{solver} has no option '{name}'{did_you_mean(name, _settings(solver))}"
+        if not _like(_setting_default(solver, name), value):
+            return (f"{solver}'s option '{name}' takes a value like "
+                    f"{_setting_default(solver, name)!r}, not {value!r}")
+        return None
+    found = _each(options, check)
     return found + (qpsol_problems(qpsol, qpsol_options or {}) if qpsol else [])
 
 
@@ -143,36 +142,37 @@ def _like(default: Any, value: Any) -> bool:
 
 
 def qpsol_problems(qpsol: str, options: dict[str, Any]) -> list[str]:
-    found = []
-    for name, value in options.items():
-        bad = non_finite(value, name)
-        found += bad
-        if bad:
-            continue
+    def check(name: str, value: Any) -> str | None:
         kind = _casadi_type("conic", qpsol, name)
         if kind is None:
-            found.append(f"{qpsol} has no option '{name}'"
-                         f"{did_you_mean(name, list(ca.conic_options(qpsol)))}")
-        elif kind in WRITABLE and not _fits(kind, value):
-            found.append(f"{qpsol}'s option '{name}' takes {WRITABLE[kind]}, not {value!r}")
-    return found
+            return (f"{qpsol} has no option '{name}'"
+                    f"{did_you_mean(name, list(ca.conic_options(qpsol)))}")
+        if kind in WRITABLE and not _fits(kind, value):
+            return f"{qpsol}'s option '{name}' takes {WRITABLE[kind]}, not {value!r}"
+        return None
+    return _each(options, check)
 
 
 def _schema_problems(options: dict[str, Any]) -> list[str]:
     from impactc.frontend.schema import schema
     known = schema()["$defs"]["impactc_sqp_options"]["properties"]
+
+    def check(name: str, value: Any) -> str | None:
+        if name not in known:
+            return (f"impactc_sqp has no option '{name}'{did_you_mean(name, list(known))}"
+                    f"; options: {', '.join(known)}")
+        error = jsonschema.exceptions.best_match(
+            jsonschema.Draft202012Validator(known[name]).iter_errors(value))
+        return None if error is None else \
+            f"{name}={value!r}: {error.message}; {known[name]['description']}"
+    return _each(options, check)
+
+
+def _each(options: dict[str, Any], check: Callable[[str, Any], str | None]) -> list[str]:
+    """Every option's problem: a number that is not finite, else what check says of it."""
     found = []
     for name, value in options.items():
         bad = non_finite(value, name)
-        found += bad
-        if bad:
-            continue
-        if name not in known:
-            found.append(f"impactc_sqp has no option '{name}'{did_you_mean(name, list(known))}"
-                         f"; options: {', '.join(known)}")
-            continue
-        error = jsonschema.exceptions.best_match(
-            jsonschema.Draft202012Validator(known[name]).iter_errors(value))
-        if error is not None:
-            found.append(f"{name}={value!r}: {error.message}; {known[name]['description']}")
+        problem = None if bad else check(name, value)
+        found += bad + ([problem] if problem else [])
     return found

@@ -21,8 +21,6 @@ import os
 import shutil
 import sys
 import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -31,7 +29,7 @@ import numpy as np
 
 from impactc import __version__
 from impactc.errors import EnvironmentProblem
-from impactc.export.build import build
+from impactc.export.build import build, file_lock
 from impactc.export.fingerprint import code_hash, compiler_identity
 from impactc.export.render import class_name
 from impactc.transcription.nlp import Nlp
@@ -87,16 +85,6 @@ def run_time_options(nlp: Nlp) -> dict[str, float]:
     return {k: float(v) for k, v in options_of(nlp).items() if k not in STRUCTURAL_OPTIONS}
 
 
-@contextmanager
-def _locked(path: Path) -> Iterator[None]:
-    with open(path, "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
 def _checksums(folder: Path, name: str) -> dict[str, str]:
     """The files a solve loads, hashed: a truncated library must never be loaded (SIGBUS)."""
     return {f: hashlib.sha256((folder / f).read_bytes()).hexdigest()
@@ -119,7 +107,7 @@ def compiled_folder(nlp: Nlp) -> Path:
     folder, record = root / entry, root / f"{entry}.json"
     try:
         root.mkdir(parents=True, exist_ok=True)
-        with _locked(root / f"{entry}.lock"):
+        with file_lock(root / f"{entry}.lock"):
             if not _intact(folder, record, name):
                 _build_entry(nlp, root, folder, record)
             os.utime(record)  # the last use, for the eviction

@@ -425,23 +425,22 @@ IC_STATIC void ic_sqp_accept(ic_sqp* sqp, ic_real alpha) {
   }
 }
 
+/* n values of live into kept (keep = 1), or back from kept (keep = 0) */
+IC_INLINE void ic_keep(int n, ic_real* live, ic_real* kept, int keep) {
+  if (keep) ic_copy(n, live, kept);
+  else ic_copy(n, kept, live);
+}
+
 /* The QP's step and multipliers into the stages' keep (keep = 1), or back from it (0) */
 IC_STATIC void ic_sqp_keep_step(ic_sqp* sqp, int keep) {
   int k;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
-    if (keep) {
-      ic_copy(q->nx, q->x, s->dx0);
-      ic_copy(q->nu, q->u, s->du0);
-      ic_copy(q->nx, q->lam, s->lam0);
-      ic_copy(q->nc, q->mu, s->mu0);
-    } else {
-      ic_copy(q->nx, s->dx0, q->x);
-      ic_copy(q->nu, s->du0, q->u);
-      ic_copy(q->nx, s->lam0, q->lam);
-      ic_copy(q->nc, s->mu0, q->mu);
-    }
+    ic_keep(q->nx, q->x, s->dx0, keep);
+    ic_keep(q->nu, q->u, s->du0, keep);
+    ic_keep(q->nx, q->lam, s->lam0, keep);
+    ic_keep(q->nc, q->mu, s->mu0, keep);
   }
 }
 
@@ -452,25 +451,14 @@ IC_STATIC void ic_sqp_keep_reference(ic_sqp* sqp, int keep) {
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
-    if (keep) {
-      ic_copy(q->nx, s->x, s->x_ref);
-      ic_copy(q->nu, s->u, s->u_ref);
-      ic_copy(q->nxn, s->lam, s->lam_ref);
-      ic_copy(q->nc, s->mu, s->mu_ref);
-      ic_copy(q->nx, q->x, s->dx_ref);
-      ic_copy(q->nu, q->u, s->du_ref);
-      ic_copy(q->nx, q->lam, s->lam_qp_ref);
-      ic_copy(q->nc, q->mu, s->mu_qp_ref);
-    } else {
-      ic_copy(q->nx, s->x_ref, s->x);
-      ic_copy(q->nu, s->u_ref, s->u);
-      ic_copy(q->nxn, s->lam_ref, s->lam);
-      ic_copy(q->nc, s->mu_ref, s->mu);
-      ic_copy(q->nx, s->dx_ref, q->x);
-      ic_copy(q->nu, s->du_ref, q->u);
-      ic_copy(q->nx, s->lam_qp_ref, q->lam);
-      ic_copy(q->nc, s->mu_qp_ref, q->mu);
-    }
+    ic_keep(q->nx, s->x, s->x_ref, keep);
+    ic_keep(q->nu, s->u, s->u_ref, keep);
+    ic_keep(q->nxn, s->lam, s->lam_ref, keep);
+    ic_keep(q->nc, s->mu, s->mu_ref, keep);
+    ic_keep(q->nx, q->x, s->dx_ref, keep);
+    ic_keep(q->nu, q->u, s->du_ref, keep);
+    ic_keep(q->nx, q->lam, s->lam_qp_ref, keep);
+    ic_keep(q->nc, q->mu, s->mu_qp_ref, keep);
   }
 }
 
