@@ -248,3 +248,19 @@ def test_the_folders_makefile_takes_the_target(builds, tmp_path: Path) -> None:
     assert "impactc_mps2_ticks" not in out and "clock_gettime" not in out
     wrong = subprocess.run(["make", "TARGET=z80"], cwd=folder, capture_output=True, text=True)
     assert wrong.returncode != 0 and "TARGET is native, armhf" in wrong.stderr
+
+
+@pytest.mark.c
+@pytest.mark.parametrize("option, value", [("max_iter", 0), ("max_iter", 1), ("max_time", 1e-9)])
+def test_an_early_stop_is_never_success_in_single_precision(builds, option: str,
+                                                           value: float) -> None:
+    """The float build's tolerances and constants are its own; an early stop is still a
+    failure (the cart pendulum from x = [0, 0.3, 0, 0] needs several iterations)."""
+    single = _controller(builds.of("cart_pendulum", "single-cart_pendulum",
+                                   solver="impactc_sqp", precision="single"),
+                         "cart_pendulum", "CartPendulum")
+    single.set("x_current", [0.0, 0.3, 0.0, 0.0])
+    assert single.solve() == 0 and single.stats["iterations"] > 1  # solved when not stopped
+    single.freshstart()
+    single.set_option(option, value)
+    assert single.solve() not in (0, 7)
