@@ -19,11 +19,38 @@ IC_STATIC void ic_gemv_n(int m, int n, ic_real alpha, const ic_real* A, int lda,
   }
 }
 
-/* y = alpha * A' x + beta * y, A m x n (y has n entries) */
-IC_STATIC void ic_gemv_t(int m, int n, ic_real alpha, const ic_real* A, int lda, const ic_real* x,
-                      ic_real beta, ic_real* y) {
+/* y = alpha * A' x + beta * y, A m x n (y has n entries), four columns at a time, so that
+ * four sums run side by side (one sum alone waits on each addition's latency) */
+IC_STATIC void ic_gemv_t_blocked(int m, int n, ic_real alpha, const ic_real* A, int lda,
+                                 const ic_real* x, ic_real beta, ic_real* y) {
   int i, j;
-  for (j = 0; j < n; ++j) {
+  for (j = 0; j + 4 <= n; j += 4) {
+    const ic_real *a0 = A + j * lda, *a1 = a0 + lda, *a2 = a1 + lda, *a3 = a2 + lda;
+    ic_real s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    for (i = 0; i < m; ++i) {
+      ic_real xi = x[i];
+      s0 += a0[i] * xi;
+      s1 += a1[i] * xi;
+      s2 += a2[i] * xi;
+      s3 += a3[i] * xi;
+    }
+    y[j] = (beta == 0.0 ? 0.0 : beta * y[j]) + alpha * s0;
+    y[j + 1] = (beta == 0.0 ? 0.0 : beta * y[j + 1]) + alpha * s1;
+    y[j + 2] = (beta == 0.0 ? 0.0 : beta * y[j + 2]) + alpha * s2;
+    y[j + 3] = (beta == 0.0 ? 0.0 : beta * y[j + 3]) + alpha * s3;
+  }
+}
+
+/* y = alpha * A' x + beta * y; inline: the few columns of a small stage where it is called,
+ * the blocks for eight columns and more, the last ones column by column */
+IC_INLINE void ic_gemv_t(int m, int n, ic_real alpha, const ic_real* A, int lda,
+                         const ic_real* x, ic_real beta, ic_real* y) {
+  int i, j = 0;
+  if (n >= 8) {
+    j = n - n % 4;
+    ic_gemv_t_blocked(m, j, alpha, A, lda, x, beta, y);
+  }
+  for (; j < n; ++j) {
     const ic_real* a = A + j * lda;
     ic_real s = 0.0;
     for (i = 0; i < m; ++i) s += a[i] * x[i];
@@ -31,39 +58,185 @@ IC_STATIC void ic_gemv_t(int m, int n, ic_real alpha, const ic_real* A, int lda,
   }
 }
 
-/* C = alpha * op(A) op(B) + beta * C, C m x n; ta, tb: 0 plain, 1 transposed; k inner */
-IC_STATIC void ic_gemm(int ta, int tb, int m, int n, int k, ic_real alpha, const ic_real* A, int lda,
-                    const ic_real* B, int ldb, ic_real beta, ic_real* C, int ldc) {
+/* The products below are register-blocked (BLASFEO's idea, in portable C99): C is computed
+ * in 4 x 4 blocks, each block's 16 sums in registers while the inner index runs, 8 loads per
+ * 16 multiply-adds instead of 2 per one. Every entry of C is one sum over the inner index in
+ * its natural order, whatever the blocking (the edges' blocks too): the result is the same
+ * for any block an entry falls in, and bit-reproducible at a given optimization level.
+ * A's entry (i, l) is A[i * ai + l * al], B's (l, j) is B[l * bl + j * bj]: one kernel for
+ * plain and transposed operands. */
+typedef struct {
+  const ic_real* A;
+  int ai, al;
+  const ic_real* B;
+  int bl, bj;
+} ic_operands;
+
+IC_INLINE void ic_store_block(int mi, int nj, const ic_real* c, ic_real alpha, ic_real beta,
+                              ic_real* C, int ldc) {
+  int i, j;
+  for (j = 0; j < nj; ++j) {
+    for (i = 0; i < mi; ++i) {
+      ic_real* cij = C + i + j * ldc;
+      *cij = (beta == 0.0 ? 0.0 : beta * *cij) + alpha * c[i + 4 * j];
+    }
+  }
+}
+
+/* a full 4 x 4 block: the sums of C(i0.., j0..), A's entries at strides ai (rows) and al
+ * (the inner index); instantiated for A plain (ai = 1: its four rows side by side in memory,
+ * which compilers load as vectors) and for any strides */
+#define IC_BLOCK_4X4(ai, al, bl, bj)                                                          \
+  {                                                                                          \
+    const ic_real* A = o->A + i0 * (ai);                                                     \
+    const ic_real* B = o->B + j0 * (bj);                                                     \
+    ic_real c00 = 0.0, c10 = 0.0, c20 = 0.0, c30 = 0.0, c01 = 0.0, c11 = 0.0, c21 = 0.0;     \
+    ic_real c31 = 0.0, c02 = 0.0, c12 = 0.0, c22 = 0.0, c32 = 0.0, c03 = 0.0, c13 = 0.0;     \
+    ic_real c23 = 0.0, c33 = 0.0;                                                            \
+    int l;                                                                                   \
+    for (l = 0; l < k; ++l) {                                                                \
+      const ic_real *a = A + l * (al), *b = B + l * (bl);                                    \
+      const ic_real a0 = a[0], a1 = a[ai], a2 = a[2 * (ai)], a3 = a[3 * (ai)];               \
+      const ic_real b0 = b[0], b1 = b[bj], b2 = b[2 * (bj)], b3 = b[3 * (bj)];               \
+      c00 += a0 * b0; c10 += a1 * b0; c20 += a2 * b0; c30 += a3 * b0;                        \
+      c01 += a0 * b1; c11 += a1 * b1; c21 += a2 * b1; c31 += a3 * b1;                        \
+      c02 += a0 * b2; c12 += a1 * b2; c22 += a2 * b2; c32 += a3 * b2;                        \
+      c03 += a0 * b3; c13 += a1 * b3; c23 += a2 * b3; c33 += a3 * b3;                        \
+    }                                                                                        \
+    c[0] = c00; c[1] = c10; c[2] = c20; c[3] = c30;                                          \
+    c[4] = c01; c[5] = c11; c[6] = c21; c[7] = c31;                                          \
+    c[8] = c02; c[9] = c12; c[10] = c22; c[11] = c32;                                        \
+    c[12] = c03; c[13] = c13; c[14] = c23; c[15] = c33;                                      \
+  }
+
+IC_INLINE void ic_block_4x4(int k, const ic_operands* o, int i0, int j0, ic_real* c) {
+  if (o->ai == 1) {
+    IC_BLOCK_4X4(1, o->al, o->bl, o->bj)
+  } else {
+    IC_BLOCK_4X4(o->ai, o->al, o->bl, o->bj)
+  }
+}
+#undef IC_BLOCK_4X4
+
+/* an edge block, mi x nj (each at most 4, not both 4): a row of four sums at a time where
+ * the block is four wide, a column of four where it is four high, else one by one */
+IC_STATIC void ic_block_edge(int k, const ic_operands* o, int i0, int j0, int mi, int nj,
+                             ic_real* c) {
+  const int ai = o->ai, al = o->al, bl = o->bl, bj = o->bj;
   int i, j, l;
-  for (j = 0; j < n; ++j) {
-    ic_real* c = C + j * ldc;
-    for (i = 0; i < m; ++i) c[i] = beta == 0.0 ? 0.0 : beta * c[i];
-    for (l = 0; l < k; ++l) {
-      ic_real b = alpha * (tb ? B[j + l * ldb] : B[l + j * ldb]);
-      if (b == 0.0) continue;
-      if (!ta) {
-        const ic_real* a = A + l * lda;
-        for (i = 0; i < m; ++i) c[i] += a[i] * b;
-      } else {
-        for (i = 0; i < m; ++i) c[i] += A[l + i * lda] * b;
+  if (nj == 4) {
+    for (i = 0; i < mi; ++i) {
+      const ic_real* a = o->A + (i0 + i) * ai;
+      const ic_real* b = o->B + j0 * bj;
+      ic_real s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+      for (l = 0; l < k; ++l) {
+        const ic_real al_ = a[l * al], *bb = b + l * bl;
+        s0 += al_ * bb[0];
+        s1 += al_ * bb[bj];
+        s2 += al_ * bb[2 * bj];
+        s3 += al_ * bb[3 * bj];
+      }
+      c[i] = s0, c[i + 4] = s1, c[i + 8] = s2, c[i + 12] = s3;
+    }
+  } else if (mi == 4) {
+    for (j = 0; j < nj; ++j) {
+      const ic_real* a = o->A + i0 * ai;
+      const ic_real* b = o->B + (j0 + j) * bj;
+      ic_real s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+      for (l = 0; l < k; ++l) {
+        const ic_real bl_ = b[l * bl], *aa = a + l * al;
+        s0 += aa[0] * bl_;
+        s1 += aa[ai] * bl_;
+        s2 += aa[2 * ai] * bl_;
+        s3 += aa[3 * ai] * bl_;
+      }
+      c[4 * j] = s0, c[4 * j + 1] = s1, c[4 * j + 2] = s2, c[4 * j + 3] = s3;
+    }
+  } else {
+    for (j = 0; j < nj; ++j) {
+      const ic_real* b = o->B + (j0 + j) * bj;
+      for (i = 0; i < mi; ++i) {
+        const ic_real* a = o->A + (i0 + i) * ai;
+        ic_real s = 0.0;
+        for (l = 0; l < k; ++l) s += a[l * al] * b[l * bl];
+        c[i + 4 * j] = s;
       }
     }
   }
 }
 
-/* C = alpha * A'B + beta * C, A k x m, B k x n, C m x n: dot products of contiguous columns */
-IC_STATIC void ic_gemm_tn(int m, int n, int k, ic_real alpha, const ic_real* A, int lda,
-                          const ic_real* B, int ldb, ic_real beta, ic_real* C, int ldc) {
-  int i, j, l;
-  for (j = 0; j < n; ++j) {
-    const ic_real* b = B + j * ldb;
-    for (i = 0; i < m; ++i) {
-      const ic_real* a = A + i * lda;
-      ic_real s = 0.0;
-      for (l = 0; l < k; ++l) s += a[l] * b[l];
-      C[i + j * ldc] = (beta == 0.0 ? 0.0 : beta * C[i + j * ldc]) + alpha * s;
+/* C = alpha * op(A) op(B) + beta * C over C's blocks; lower: only the blocks that touch C's
+ * lower triangle (i >= j), for a symmetric C whose upper triangle is not read */
+IC_STATIC void ic_gemm_blocks(int m, int n, int k, const ic_operands* o, ic_real alpha,
+                              ic_real beta, ic_real* C, int ldc, int lower) {
+  int i0, j0;
+  ic_real c[16];
+  for (j0 = 0; j0 < n; j0 += 4) {
+    int nj = n - j0 < 4 ? n - j0 : 4;
+    for (i0 = lower ? j0 : 0; i0 < m; i0 += 4) {
+      int mi = m - i0 < 4 ? m - i0 : 4;
+      if (mi == 4 && nj == 4) {
+        ic_block_4x4(k, o, i0, j0, c);
+      } else {
+        ic_block_edge(k, o, i0, j0, mi, nj, c);
+      }
+      ic_store_block(mi, nj, c, alpha, beta, C + i0 + j0 * ldc, ldc);
     }
   }
+}
+
+/* C = alpha * op(A) op(B) + beta * C, C m x n; ta, tb: 0 plain, 1 transposed; k inner.
+ * Inline, so that a small product (the motor's 2 x 3) runs its plain loops where it is
+ * called, with ta and tb known; a larger one goes to the blocks. */
+IC_INLINE void ic_gemm(int ta, int tb, int m, int n, int k, ic_real alpha, const ic_real* A,
+                       int lda, const ic_real* B, int ldb, ic_real beta, ic_real* C, int ldc) {
+  ic_operands o;
+  if (m < 4 && n < 4) {
+    int i, j, l;
+    for (j = 0; j < n; ++j) {
+      ic_real* c = C + j * ldc;
+      for (i = 0; i < m; ++i) c[i] = beta == 0.0 ? 0.0 : beta * c[i];
+      for (l = 0; l < k; ++l) {
+        ic_real b = alpha * (tb ? B[j + l * ldb] : B[l + j * ldb]);
+        for (i = 0; i < m; ++i) c[i] += (ta ? A[l + i * lda] : A[i + l * lda]) * b;
+      }
+    }
+    return;
+  }
+  o.A = A;
+  o.ai = ta ? lda : 1;
+  o.al = ta ? 1 : lda;
+  o.B = B;
+  o.bl = tb ? ldb : 1;
+  o.bj = tb ? 1 : ldb;
+  ic_gemm_blocks(m, n, k, &o, alpha, beta, C, ldc, 0);
+}
+
+/* C = alpha * A'B + beta * C, A k x m, B k x n, C m x n */
+IC_INLINE void ic_gemm_tn(int m, int n, int k, ic_real alpha, const ic_real* A, int lda,
+                          const ic_real* B, int ldb, ic_real beta, ic_real* C, int ldc) {
+  ic_gemm(1, 0, m, n, k, alpha, A, lda, B, ldb, beta, C, ldc);
+}
+
+/* C = A'B for a symmetric result (B = P A with P symmetric), A k x n: the lower triangle
+ * computed, the upper copied from it */
+IC_STATIC void ic_gemm_tn_symmetric(int n, int k, const ic_real* A, int lda, const ic_real* B,
+                                    int ldb, ic_real* C, int ldc) {
+  int i, j;
+  ic_operands o;
+  o.A = A;
+  o.ai = lda;
+  o.al = 1;
+  o.B = B;
+  o.bl = 1;
+  o.bj = ldb;
+  /* below 8, a block or two: the whole product costs less than skipping the upper blocks */
+  if (n < 4)
+    ic_gemm(1, 0, n, n, k, 1.0, A, lda, B, ldb, 0.0, C, ldc);
+  else
+    ic_gemm_blocks(n, n, k, &o, 1.0, 0.0, C, ldc, n >= 8);
+  for (j = 0; j < n; ++j)
+    for (i = j + 1; i < n; ++i) C[j + i * ldc] = C[i + j * ldc];
 }
 
 IC_INLINE void ic_copy(int n, const ic_real* x, ic_real* y) {

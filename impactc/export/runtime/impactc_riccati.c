@@ -148,7 +148,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
     ic_real* PAB = lq->work;              /* nxn x nv */
     ic_real* M = PAB + nxn * nv;          /* nv x nv, x first */
     ic_gemm(0, 0, nxn, nv, nxn, 1.0, next->P, nxn, s->A, nxn, 0.0, PAB, nxn);
-    ic_gemm_tn(nv, nv, nxn, 1.0, s->A, nxn, PAB, nxn, 0.0, M, nv);
+    ic_gemm_tn_symmetric(nv, nxn, s->A, nxn, PAB, nxn, M, nv);
     for (b = 0; b < nx; ++b) {
       for (a = 0; a < nx; ++a) s->P[a + b * nx] += M[a + b * nv];
       for (a = 0; a < nu; ++a) s->Qux[a + b * nu] += M[nx + a + b * nv];

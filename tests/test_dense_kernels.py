@@ -1,0 +1,91 @@
+"""Stage: export, the runtime's dense kernels (the register-blocked products of the Riccati
+recursion, the four-column transposed product) against numpy, on every shape around the
+blocks' edges: sizes 0 to 9 (full blocks, edges of 1 to 3, both), the chain's 15 and 18, all
+four transpositions, alpha and beta, leading dimensions larger than the rows. Compiled
+strictly, under ASan and UBSan."""
+
+from __future__ import annotations
+
+import itertools
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from c_programs import compile_runtime_program
+
+from conftest import ROOT
+
+pytestmark = [pytest.mark.c, pytest.mark.sanitize,
+              pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
+SIZES = (0, 1, 2, 3, 4, 5, 7, 8, 9)
+
+
+@pytest.fixture(scope="module")
+def program(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return compile_runtime_program(ROOT / "tests" / "c" / "runtime" / "dense_check.c",
+                                   tmp_path_factory.mktemp("dense") / "dense_check")
+
+
+def numbers(M: np.ndarray) -> str:
+    return " ".join(repr(float(v)) for v in np.asarray(M).flatten(order="F"))
+
+
+def run(program: Path, text: str) -> list[np.ndarray]:
+    result = subprocess.run([str(program)], input=text, capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr
+    return [np.array([float(v) for v in line.split()]) for line in result.stdout.splitlines()]
+
+
+def test_gemm_equals_numpy_on_every_edge(program: Path) -> None:
+    rng = np.random.default_rng(7)
+    shapes = [(m, n, k) for m, n, k in itertools.product(SIZES, SIZES, (0, 1, 3, 4, 6))]
+    shapes += [(15, 18, 15), (18, 18, 15), (3, 15, 3), (15, 15, 3)]
+    jobs, text = [], []
+    for (m, n, k), (ta, tb) in itertools.product(shapes, itertools.product((0, 1), (0, 1))):
+        alpha, beta = float(rng.choice([1.0, -1.0, 0.5])), float(rng.choice([0.0, 1.0, -2.0]))
+        A = rng.standard_normal((k, m) if ta else (m, k))
+        B = rng.standard_normal((n, k) if tb else (k, n))
+        C = rng.standard_normal((m, n))
+        want = alpha * (A.T if ta else A) @ (B.T if tb else B) + beta * C
+        jobs.append(want)
+        text.append(f"gemm {ta} {tb} {m} {n} {k} {alpha!r} {beta!r}\n{numbers(A)}\n"
+                    f"{numbers(B)}\n{numbers(C)}\n")
+    got = run(program, "".join(text))
+    assert len(got) == len(jobs)
+    for i, (g, want) in enumerate(zip(got, jobs, strict=True)):
+        np.testing.assert_allclose(g, want.flatten(order="F"), rtol=1e-13, atol=1e-13,
+                                   err_msg=f"case {i}")
+
+
+def test_symmetric_product_is_symmetric_and_right(program: Path) -> None:
+    rng = np.random.default_rng(8)
+    text, wants = [], []
+    for n, k in [(1, 1), (3, 2), (5, 4), (7, 7), (8, 4), (9, 9), (12, 5), (18, 15), (13, 1)]:
+        A = rng.standard_normal((k, n))
+        L = rng.standard_normal((k, k))
+        B = (L @ L.T) @ A   # P A, P symmetric: A'PA is symmetric
+        wants.append(A.T @ B)
+        text.append(f"symmetric {n} {k}\n{numbers(A)}\n{numbers(B)}\n")
+    got = run(program, "".join(text))
+    for g, want in zip(got, wants, strict=True):
+        n = want.shape[0]
+        M = g.reshape((n, n), order="F")
+        np.testing.assert_array_equal(M, M.T)     # exactly: the upper is the lower's copy
+        np.testing.assert_allclose(M, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
+def test_transposed_product_by_four_columns_equals_numpy(program: Path) -> None:
+    rng = np.random.default_rng(9)
+    text, wants = [], []
+    for m, n in itertools.product((0, 1, 4, 15), (0, 1, 3, 4, 5, 8, 9, 18)):
+        alpha, beta = float(rng.choice([1.0, -1.0])), float(rng.choice([0.0, 1.0, 0.5]))
+        A, x, y = rng.standard_normal((m, n)), rng.standard_normal(m), rng.standard_normal(n)
+        wants.append(alpha * A.T @ x + beta * y)
+        text.append(f"gemv_t {m} {n} {alpha!r} {beta!r}\n{numbers(A)}\n{numbers(x)}\n"
+                    f"{numbers(y)}\n")
+    got = run(program, "".join(text))
+    for g, want in zip(got, wants, strict=True):
+        np.testing.assert_allclose(g, want, rtol=1e-13, atol=1e-13)
