@@ -5,7 +5,9 @@ form. CasADi generates, once per stage class, the class's functions and their de
     jac_<f>    (x, u, ps) -> (F, dF/dx, dF/du, l, dl/dx, dl/du, g, dg/dx, dg/du)
     hess_<f>   (x, u, ps, lam, mu, sigma) -> the Hessian of sigma l + lam'F + mu'g (xx, ux, uu),
                or with `hessian: gauss_newton` of sigma l alone (the Gauss-Newton Hessian
-               of an objective that is a sum of squares of x and u, as in tracking MPC)
+               of an objective that is a sum of squares of x and u, as in tracking MPC);
+               with `hessian: auto` (the default) both, where the problem is a least-squares
+               one (see least_squares), the Gauss-Newton one first
     bounds_<f> (ps) -> (lbx, ubx, lbu, ubu, lg, ug)
 
 so that the generated code does not grow with N. Classes whose functions are the same (the
@@ -25,6 +27,7 @@ import numpy as np
 from impactc.export.backends import Backend, CFunction
 from impactc.export.c_literals import c_ints, c_numbers, c_option
 from impactc.export.codegen import GeneratedCode, renamed
+from impactc.frontend.problem import Problem
 from impactc.transcription.nlp import Nlp
 from impactc.transcription.stage_ocp import StageClass, StageOcp
 
@@ -34,7 +37,7 @@ RUNTIME = ("impactc_runtime.h", "impactc_float_math.h", "impactc_dense.c", "impa
 # the options of impactc_sqp (solver: {name: impactc_sqp, options: {...}}) and their defaults
 OPTIONS: dict[str, Any] = {
     "max_iter": 50, "max_time": 0.0, "tol_stationarity": 1e-8, "tol_feasibility": 1e-8,
-    "tol_complementarity": 1e-8, "hessian": "exact", "rti": False, "shift": False,
+    "tol_complementarity": 1e-8, "hessian": "auto", "rti": False, "shift": False,
     "qp_max_iter": 50, "qp_tol": 1e-10, "print_level": 0,
 }
 
@@ -69,8 +72,33 @@ def options_of(nlp: Nlp) -> dict[str, Any]:
     return {**OPTIONS, **single, **given}
 
 
-def exact_hessian(nlp: Nlp) -> bool:
-    return options_of(nlp)["hessian"] == "exact"
+# the runtime's options.hessian for each mode: the glue's hess is the Gauss-Newton one (0) or
+# the exact one (1); 2: both, the Gauss-Newton one for a solve's first iterations
+HESSIAN_MODES = {"gauss_newton": 0, "exact": 1, "auto": 2}
+
+
+def hessian_mode(nlp: Nlp) -> str:
+    """exact, gauss_newton, or auto where the file leaves it to impactc and the problem is a
+    least-squares one (exact where it is not)."""
+    mode = options_of(nlp)["hessian"]
+    if mode != "auto":
+        return mode
+    return "auto" if least_squares(nlp.problem) else "exact"
+
+
+def least_squares(problem: Problem) -> bool:
+    """Is every objective term a quadratic of the model's variables (its Hessian in x, z, u
+    constant) and every constraint affine in them? Then Gauss-Newton drops only the dynamics'
+    curvature, small where the multipliers are: the problems of tracking MPC."""
+    m = problem.model
+    v = ca.vertcat(m.x, m.z, m.u)
+    if problem.previous is not None:
+        v = ca.vertcat(v, problem.previous)
+    if not v.shape[0]:
+        return True
+    quadratic = all(not ca.depends_on(ca.hessian(t.expr, v)[0], v) for t in problem.objective)
+    affine = all(not ca.depends_on(ca.jacobian(c.expr, v), v) for c in problem.constraints)
+    return quadratic and affine
 
 
 def fits(nlp: Nlp) -> list[str]:
@@ -92,46 +120,56 @@ def _symbols(c: StageClass) -> tuple[Any, ...]:
 CSE = {"cse": True}
 
 
-def class_functions(c: StageClass, exact_hessian: bool = True) -> dict[str, ca.Function]:
-    """The class's eval, jac, hess and bounds functions (named generically: renamed when
-    placed). jac and hess are apart so that a convergence test needs no Hessian."""
+def class_functions(c: StageClass, mode: str = "exact") -> dict[str, ca.Function]:
+    """The class's eval, jac, hess (and in the auto mode hess_gn) and bounds functions (named
+    generically: renamed when placed). jac and hess are apart so that a convergence test
+    needs no Hessian."""
     sym, x, u, ps, lam, mu, sigma = _symbols(c)
     F = c.dynamics(x, u, ps) if c.dynamics is not None else sym(0, 1)
     cost, g = c.cost(x, u, ps), c.constraints(x, u, ps)
     v = ca.vertcat(x, u)
-    # Gauss-Newton drops the constraints' curvature: for an objective that is a sum of squares
-    # of x and u the objective's own Hessian is then J'J, positive semidefinite
-    lagrangian = sigma * cost + (ca.dot(lam, F) + ca.dot(mu, g) if exact_hessian else 0)
-    H = ca.hessian(lagrangian, v)[0] if v.shape[0] else sym(0, 0)
     nx = c.nx
+
+    def hessian(exact: bool) -> ca.Function:
+        # Gauss-Newton drops the constraints' curvature: for an objective that is a sum of
+        # squares of x and u the objective's own Hessian is then J'J, positive semidefinite
+        lagrangian = sigma * cost + (ca.dot(lam, F) + ca.dot(mu, g) if exact else 0)
+        H = ca.hessian(lagrangian, v)[0] if v.shape[0] else sym(0, 0)
+        return ca.Function("hessian", [x, u, ps, lam, mu, sigma],
+                           [H[:nx, :nx], H[nx:, :nx], H[nx:, nx:]],
+                           ["x", "u", "ps", "lam", "mu", "sigma"], ["Hxx", "Hux", "Huu"], CSE)
+
     jac = [F, ca.jacobian(F, x), ca.jacobian(F, u), cost, ca.gradient(cost, x),
            ca.gradient(cost, u), g, ca.jacobian(g, x), ca.jacobian(g, u)]
-    hess = [H[:nx, :nx], H[nx:, :nx], H[nx:, nx:]]
-    return {
+    out = {
         "eval": ca.Function("eval", [x, u, ps], [F, cost, g], ["x", "u", "ps"],
                             ["F", "l", "g"], CSE),
         "jac": ca.Function("jacobians", [x, u, ps], jac, ["x", "u", "ps"],
                            ["F", "A", "B", "l", "lx", "lu", "g", "Gx", "Gu"], CSE),
-        "hess": ca.Function("hessian", [x, u, ps, lam, mu, sigma], hess,
-                            ["x", "u", "ps", "lam", "mu", "sigma"], ["Hxx", "Hux", "Huu"], CSE),
+        "hess": hessian(mode != "gauss_newton"),
         "bounds": c.bounds,
     }
+    if mode == "auto":
+        out["hess_gn"] = hessian(False)
+    return out
 
 
-def _shared(ocp: StageOcp, exact_hessian: bool) -> tuple[list[dict[str, ca.Function]],
-                                                           list[dict[str, int]]]:
-    """The distinct functions of every kind, and for each class which one it uses."""
+def _shared(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
+                                               list[dict[str, int]]]:
+    """The distinct functions of every kind, and for each class which one it uses (hess_gn:
+    which of the hess functions, -1 for none)."""
     distinct: dict[str, list[tuple[str, ca.Function]]] = {
         "eval": [], "jac": [], "hess": [], "bounds": []}
     uses = []
     for c in ocp.classes:
-        picks = {}
-        for kind, f in class_functions(c, exact_hessian).items():
+        picks = {"hess_gn": -1}
+        for kind, f in class_functions(c, mode).items():
+            pool = distinct["hess" if kind == "hess_gn" else kind]
             key = renamed(f, "f").serialize()
-            known = [i for i, (k, _) in enumerate(distinct[kind]) if k == key]
+            known = [i for i, (k, _) in enumerate(pool) if k == key]
             if not known:
-                distinct[kind].append((key, f))
-            picks[kind] = known[0] if known else len(distinct[kind]) - 1
+                pool.append((key, f))
+            picks[kind] = known[0] if known else len(pool) - 1
         uses.append(picks)
     return [{kind: [f for _, f in fs] for kind, fs in distinct.items()}], uses
 
@@ -142,7 +180,7 @@ SPARSE_KINDS = ("eval", "jac", "hess")
 
 def functions(nlp: Nlp) -> dict[str, ca.Function]:
     prefix, ocp = nlp.problem.name, nlp.stages
-    (distinct,), _ = _shared(ocp, exact_hessian(nlp))
+    (distinct,), _ = _shared(ocp, hessian_mode(nlp))
     out = {f"{kind}_{i}": renamed(f, f"{prefix}_cg_{kind}_{i}", dense=kind not in SPARSE_KINDS)
            for kind, fs in distinct.items() for i, f in enumerate(fs)}
     return out
@@ -189,7 +227,7 @@ def _patterns(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
 
 def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     ocp, N = nlp.stages, nlp.N
-    (distinct,), uses = _shared(ocp, exact_hessian(nlp))
+    (distinct,), uses = _shared(ocp, hessian_mode(nlp))
     options = options_of(nlp)
     classes, unit_x, unit_u = [], [], []
     for c, picks in zip(ocp.classes, uses, strict=True):
@@ -199,8 +237,8 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         classes.append({
             "nx": c.nx, "nu": c.nu, "ng": c.ng, "nxn": c.nx_next,
             "nps": int(c.bounds.size1_in(0)), "eval": picks["eval"], "jac": picks["jac"],
-            "hess": picks["hess"], "bounds": picks["bounds"], "T": _offset(c, "T"),
-            "u": _offset(c, "u"),
+            "hess": picks["hess"], "hess_gn": picks["hess_gn"], "bounds": picks["bounds"],
+            "T": _offset(c, "T"), "u": _offset(c, "u"),
             "z": _offset(c, "z"), "z_next": _offset(c, "z_next"), "xc": _offset(c, "xc"),
             "n_xc": _count(c, "xc"), "xe": _offset(c, "xe"), "n_xe": _count(c, "xe"),
             "zc": _offset(c, "zc"), "n_zc": _count(c, "zc"), "points": len(c.points),
@@ -250,11 +288,12 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "x_total": max(1, x_nominal.size), "u_total": max(1, u_nominal.size),
         "multiplier_total": max(1, sum(d[3] + d[0] + d[1] + d[2] for d in stage_dims)),
         "options": {k: c_option(v) for k, v in options.items()},
-        "hessian_exact": int(options["hessian"] == "exact"),
+        "hessian_mode": HESSIAN_MODES[hessian_mode(nlp)],
         "max_iter": int(options["max_iter"]),
         **_patterns(distinct),
         "c_sources": [code.source], "runtime_files": list(RUNTIME),
-        "solver_manifest": {"name": "impactc_sqp", "options": options},
+        "solver_manifest": {"name": "impactc_sqp", "options": options,
+                            "hessian": hessian_mode(nlp)},
         "statuses": STATUSES,
     }
 

@@ -168,6 +168,9 @@ typedef struct {
  *   hessian(ctx, k, x, u, ps, lam, mu_g, sigma, qs)  R, S, Q: the Hessian of the Lagrangian
  *                                                  sigma l + lam'F + mu_g'g (or an
  *                                                  approximation, as the glue chooses)
+ *   hessian_gn(...)                                the same, Gauss-Newton (the objective's
+ *                                                  own Hessian alone), or NULL: for
+ *                                                  options.hessian 2
  *   now()                                          seconds of a monotonic clock; NULL: none */
 typedef struct {
   void* ctx;
@@ -180,6 +183,8 @@ typedef struct {
                    ic_qp_stage* qs, ic_real* F, ic_real* l, ic_real* g);
   int (*hessian)(void* ctx, int k, const ic_real* x, const ic_real* u, const ic_real* ps,
                  const ic_real* lam, const ic_real* mu_g, ic_real sigma, ic_qp_stage* qs);
+  int (*hessian_gn)(void* ctx, int k, const ic_real* x, const ic_real* u, const ic_real* ps,
+                    const ic_real* lam, const ic_real* mu_g, ic_real sigma, ic_qp_stage* qs);
   ic_real (*now)(void);
 } ic_ocp;
 
@@ -218,7 +223,10 @@ typedef struct {
   int max_iter;
   ic_real max_time;         /* seconds; 0: no limit */
   int rti;                 /* one QP per solve, no line search */
-  int hessian;             /* 1: exact (regularized where indefinite), 0: Gauss-Newton */
+  int hessian;             /* what the glue's hessian is: 1 exact (regularized where
+                            * indefinite), 0 Gauss-Newton; 2: both, hessian_gn for the first
+                            * IC_SQP_GN_ITERATIONS iterations of a hot solve, the exact one
+                            * after them and in a cold solve */
   int shift;               /* a hot start shifts the trajectory by one stage */
   int print_level;         /* 1: a line per iteration through print */
 } ic_sqp_options;
@@ -242,6 +250,7 @@ typedef struct {
   ic_real multiplier_max, reg_last, last_alpha;  /* the largest multiplier of this solve */
   ic_real objective_scale;  /* the cost is multiplied by it (its gradient's size at the start) */
   int have_good, warm_qp, last_qp_status;
+  int hot;                 /* this solve started from the last one's solution (warm_qp) */
   int (*print)(const char* format, ...);  /* where print_level sends its lines (or NULL) */
   int elastic;             /* the last step's QP was solved in the elastic mode */
   /* the filter of the line search: (infeasibility, objective) pairs no iterate may be worse

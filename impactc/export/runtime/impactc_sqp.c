@@ -79,16 +79,32 @@ IC_STATIC int ic_sqp_linearize(ic_sqp* sqp) {
   return IC_SQP_SOLVED;
 }
 
+/* In the auto mode (options.hessian 2), the first iterations of a hot solve (from the last
+ * solution, its multipliers kept) take the Gauss-Newton Hessian: a warm-started MPC step
+ * converges in one or two of them, each without the exact Hessian's evaluation (a third of
+ * the chain's step). A solve that needs more has strongly nonlinear dynamics or large
+ * multipliers, where Gauss-Newton's linear rate crawls, and goes on with the exact Hessian's
+ * quadratic one; a cold solve (from a guess, far from any solution: Gauss-Newton's first
+ * steps there can lead to another local optimum than the exact Hessian's) takes the exact
+ * one throughout. */
+#define IC_SQP_GN_ITERATIONS 3
+
 /* The Hessian of every stage at the iterate, with the current multipliers */
 IC_STATIC int ic_sqp_hessian(ic_sqp* sqp) {
   int k;
   ic_real t0 = ic_sqp_now(sqp);
   const ic_ocp* o = &sqp->ocp;
+  int (*hessian)(void*, int, const ic_real*, const ic_real*, const ic_real*, const ic_real*,
+                 const ic_real*, ic_real, ic_qp_stage*) = o->hessian;
+  /* the iteration count is the step's own (1 for the first) */
+  if (sqp->options.hessian == 2 && o->hessian_gn && sqp->hot &&
+      sqp->stats.iterations <= IC_SQP_GN_ITERATIONS)
+    hessian = o->hessian_gn;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
-    if (o->hessian(o->ctx, k, s->x, s->u, s->ps, s->lam, s->mu + q->nu + q->nx,
-                   sqp->objective_scale, q))
+    if (hessian(o->ctx, k, s->x, s->u, s->ps, s->lam, s->mu + q->nu + q->nx,
+                sqp->objective_scale, q))
       return IC_SQP_ERROR;
   }
   sqp->stats.time_derivatives += ic_sqp_now(sqp) - t0;
@@ -980,6 +996,7 @@ IC_STATIC int ic_sqp_restoration(ic_sqp* sqp, ic_real start) {
 
 IC_STATIC void ic_sqp_clear_stats(ic_sqp* sqp) {
   ic_sqp_stats* st = &sqp->stats;
+  sqp->hot = sqp->warm_qp;  /* reset with the multipliers; set by a QP solved since */
   st->iterations = st->qp_iterations = 0;
   st->restorations = st->corrections = st->watchdogs = st->elastic = 0;
   st->time_derivatives = st->time_qp = st->time_globalization = 0.0;
@@ -1180,10 +1197,11 @@ IC_API int ic_sqp_setup(ic_sqp* sqp, int N, const int* nx, const int* nu, const 
   sqp->options.max_time = 0.0;
   sqp->options.rti = 0;
   sqp->options.hessian = 1;
+  sqp->ocp.hessian_gn = 0;
   sqp->options.shift = 0;
   sqp->options.print_level = 0;
   sqp->print = 0;
-  sqp->have_good = sqp->warm_qp = 0;
+  sqp->have_good = sqp->warm_qp = sqp->hot = 0;
   sqp->reg_last = 0.0;
   sqp->objective_scale = 1.0;
   if (ic_qp_setup(&sqp->qp, N, nx, nu, ng, qp_stages, lq_stages, a) != 0) return -1;

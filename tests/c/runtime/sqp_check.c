@@ -26,6 +26,7 @@ typedef struct {
   int nan_after;  /* evaluations after which eval returns NaN (0: never) */
   int evals;
   double clock, tick;  /* a clock that advances by tick at each reading */
+  int exact_calls, gn_calls;  /* stage Hessians evaluated, exact and Gauss-Newton */
 } toy;
 
 static toy T;
@@ -93,6 +94,7 @@ static int toy_linearize(void* ctx, int k, const double* x, const double* u, con
 static int toy_hessian(void* ctx, int k, const double* x, const double* u, const double* ps,
                        const double* lam, const double* mu_g, double sigma, ic_qp_stage* qs) {
   (void)ctx; (void)u; (void)ps;
+  ++T.exact_calls;
   qs->Q[0] = sigma * (k < N ? 1.0 : T.wN);
   if (k < N) {
     qs->Q[0] += lam[0] * -T.h * T.a * sin(x[0]);
@@ -101,6 +103,37 @@ static int toy_hessian(void* ctx, int k, const double* x, const double* u, const
   }
   if (k == N && T.row == 2) qs->Q[0] += mu_g[0] * 6.0 * x[0];
   return 0;
+}
+
+/* the cost's Hessian alone: the dynamics' and the row's curvature dropped */
+static int toy_hessian_gn(void* ctx, int k, const double* x, const double* u, const double* ps,
+                          const double* lam, const double* mu_g, double sigma, ic_qp_stage* qs) {
+  (void)ctx; (void)x; (void)u; (void)ps; (void)lam; (void)mu_g;
+  ++T.gn_calls;
+  qs->Q[0] = sigma * (k < N ? 1.0 : T.wN);
+  if (k < N) {
+    qs->R[0] = sigma * T.r;
+    qs->S[0] = 0.0;
+  }
+  return 0;
+}
+
+/* The auto Hessian: a cold solve from x0 = 0, then a hot one from x0 = x0_hot (the last
+ * solution and its multipliers kept): which Hessians each evaluated, and the hot solve's
+ * result (to be compared with an exact cold solve from x0_hot) */
+static void auto_scenario(ic_sqp* sqp, double x0_hot) {
+  double p[1] = {0.0};
+  int status;
+  sqp->options.hessian = 2;
+  sqp->ocp.hessian_gn = toy_hessian_gn;
+  status = ic_sqp_solve(sqp, p);
+  printf("cold status %d iterations %d exact %d gn %d\n", status, sqp->stats.iterations,
+         T.exact_calls, T.gn_calls);
+  T.exact_calls = T.gn_calls = 0;
+  T.x0 = x0_hot;
+  status = ic_sqp_solve(sqp, p);
+  printf("hot status %d iterations %d exact %d gn %d objective %.17g\n", status,
+         sqp->stats.iterations, T.exact_calls, T.gn_calls, sqp->stats.objective);
 }
 
 static void defaults(void) {
@@ -170,6 +203,11 @@ int main(int argc, char** argv) {
     if (k < N) s[k].u[0] = 0.0;
   }
   ic_sqp_reset_multipliers(&sqp);
+  if (!strncmp(scenario, "auto_", 5)) {  /* auto_X: the hot solve from x0 = X */
+    auto_scenario(&sqp, atof(scenario + 5));
+    return 0;
+  }
+  if (!strncmp(scenario, "exact_", 6)) T.x0 = atof(scenario + 6);  /* its reference */
   status = ic_sqp_solve(&sqp, p);
   printf("status %d iterations %d restorations %d corrections %d watchdogs %d elastic %d "
          "objective %.17g xN %.17g\n", status, sqp.stats.iterations, sqp.stats.restorations,
