@@ -40,8 +40,8 @@ class Case:
 
     @property
     def label(self) -> str:
-        extra = " GN" if "hessian=gauss_newton" in self.options else ""
-        return f"{self.solver}{extra}"
+        extra = {"hessian=gauss_newton": " GN", "hessian=exact": " exact", "rti=true": " RTI"}
+        return self.solver + "".join(extra.get(o, "") for o in self.options)
 
 
 def cases() -> list[Case]:
@@ -53,7 +53,11 @@ def cases() -> list[Case]:
         if problem == "cart_pendulum":  # the file's N (40), where the targets are set
             out += [Case(problem, SQP), Case(problem, QRQP)]
         out.append(Case(problem, SQP, None, gn))
-    out += [Case("chain", SQP), Case("chain", SQP, None, gn), Case("chain", QRQP, steps=100),
+    exact = ("hessian=exact",)
+    out += [Case("cart_pendulum", SQP, None, exact),
+            Case("cart_pendulum", SQP, None, ("rti=true",)),
+            Case("chain", SQP), Case("chain", SQP, None, gn), Case("chain", SQP, None, exact),
+            Case("chain", QRQP, steps=100),
             Case("race_car", SQP, steps=100), Case("race_car", QRQP, steps=4)]
     return out
 
@@ -202,21 +206,24 @@ def _inclusive(report: str) -> dict[str, float]:
 
 # ---- the report ----
 
-TARGETS = (  # (what, problem, label, N, key, limit, unit) of issue 9
-    ("motor, µs/step", "motor", SQP, 50, "median_us", 10.0, "µs"),
-    ("cart pendulum, µs/step converged", "cart_pendulum", SQP, 40, "median_us", 100.0, "µs"),
-    ("cart pendulum GN, µs/step converged", "cart_pendulum", f"{SQP} GN", 40, "median_us",
-     100.0, "µs"),
-    ("chain, µs/step", "chain", SQP, 40, "median_us", 1000.0, "µs"),
-    ("chain GN, µs/step", "chain", f"{SQP} GN", 40, "median_us", 1000.0, "µs"),
+# issue 19's targets: (what, problem, label, N, key, limit, unit); a limit in "x qrqp" is a
+# ratio to the yardstick, the motor's sqpmethod + qrqp export at N 50 measured in the same run
+YARDSTICK = ("motor", QRQP, 50)
+TARGETS = (
+    ("motor, median step", "motor", SQP, 50, "median_us", 0.2, "x qrqp"),
+    ("cart pendulum, median step", "cart_pendulum", SQP, 40, "median_us", 0.65, "x qrqp"),
+    ("chain, median step", "chain", SQP, 40, "median_us", 2.1, "x qrqp"),
     ("cart pendulum build", "cart_pendulum", SQP, 40, "build_s", 3.0, "s"),
     ("cart pendulum generated C", "cart_pendulum", SQP, 40, "code_bytes", 200e3, "bytes"),
     ("chain build", "chain", SQP, 40, "build_s", 10.0, "s"),
-    ("chain GN build", "chain", f"{SQP} GN", 40, "build_s", 10.0, "s"),
+    ("cart pendulum RTI, worst step / median", "cart_pendulum", f"{SQP} RTI", 40, "worst_ratio",
+     5.0, "x"),
 )
 
 
 def value(row: Row, key: str) -> float:
+    if key == "worst_ratio":
+        return row.timing.get("max_us", float("nan")) / row.timing.get("median_us", float("nan"))
     return row.timing.get(key, float("nan")) if key.endswith("_us") else getattr(row, key)
 
 
@@ -294,15 +301,22 @@ CLOSING = [
 
 
 def targets(rows: list[Row]) -> list[str]:
-    lines = ["| target | limit | measured | met? |", "|---|---|---|---|"]
+    base = find(rows, *YARDSTICK)
+    yardstick = base.timing["median_us"] if base else float("nan")
+    lines = [f"Yardstick: the motor's sqpmethod + qrqp export at N 50, {yardstick:.1f} µs per "
+             "step in this run.", "", "| target | limit | measured | met? |", "|---|---|---|---|"]
     for what, problem, label, N, key, limit, unit in TARGETS:
         row = find(rows, problem, label, N)
         if row is None:
             lines.append(f"| {what} | {limit:g} {unit} | not measured | no |")
             continue
         v = value(row, key)
+        shown = f"{v:,.1f} µs = {v / yardstick:.2f} x qrqp" if unit == "x qrqp" else \
+            f"{v:,.1f} {unit}"
+        if unit == "x qrqp":
+            v = v / yardstick
         verdict = "yes" if v <= limit else f"no: {v / limit:.1f}× the limit"
-        lines.append(f"| {what} | {limit:,.0f} {unit} | {v:,.1f} {unit} | {verdict} |")
+        lines.append(f"| {what} | {limit:,g} {unit} | {shown} | {verdict} |")
     return lines
 
 
@@ -354,12 +368,13 @@ def main() -> None:
              "Each exported solver runs a warm-started closed loop through its C API (the plant "
              "is the model, the first, cold step left out), compiled with the folder's own "
              f"Makefile; each time is the best median of {REPEAT} runs. qrqp is the export of "
-             "CasADi's sqpmethod with qrqp; impactc_sqp is impactc's own SQP (exact Hessian, "
-             "'GN': `--option hessian=gauss_newton`). C bytes: the solver's sources (API, "
+             "CasADi's sqpmethod with qrqp; impactc_sqp is impactc's own SQP (its default "
+             "Hessian, `auto`; 'exact', 'GN': `--option hessian=exact`, `gauss_newton`; 'RTI': "
+             "`--option rti=true`). C bytes: the solver's sources (API, "
              "runtime, generated functions); static bytes: the controller's struct, all the "
              "memory a solve uses (no heap).", "", *table(rows), "",
              "## Linear in the horizon", "", *scaling(rows), "",
-             "## Issue 9's targets", "", *targets(rows), "", *CLOSING, "",
+             "## Issue 19's targets", "", *targets(rows), "", *CLOSING, "",
              "## IMPACT's export (impact-meco, sqpmethod + qrqp, its default -O1 build)", "",
              *impact_table(theirs, rows), "",
              "## Where a step's time goes (callgrind)", "", *profile_table(profiles), "",

@@ -34,7 +34,10 @@ int main(int argc, char** argv) {
     double t0;
     API(set)(m, "x_current", IMPACT_ALL, 0, x, IMPACT_FULL);
     t0 = now();
-    failures += API(solve)(m) != 0;
+    {
+      int status = API(solve)(m);
+      failures += status != 0 && status != 7;  /* 7: a real-time iteration's step, as asked */
+    }
     times[step] = now() - t0;
     if (step > 0) {
       iterations += API(get_stats)(m)->iterations;
