@@ -75,6 +75,11 @@ typedef struct {
 IC_INLINE void ic_store_block(int mi, int nj, const ic_real* c, ic_real alpha, ic_real beta,
                               ic_real* C, int ldc) {
   int i, j;
+  if (beta == 0.0 && alpha == 1.0) {  /* the Riccati recursion's usual case */
+    for (j = 0; j < nj; ++j)
+      for (i = 0; i < mi; ++i) C[i + j * ldc] = c[i + 4 * j];
+    return;
+  }
   for (j = 0; j < nj; ++j) {
     for (i = 0; i < mi; ++i) {
       ic_real* cij = C + i + j * ldc;
@@ -186,12 +191,13 @@ IC_STATIC void ic_gemm_blocks(int m, int n, int k, const ic_operands* o, ic_real
 }
 
 /* C = alpha * op(A) op(B) + beta * C, C m x n; ta, tb: 0 plain, 1 transposed; k inner.
- * Inline, so that a small product (the motor's 2 x 3) runs its plain loops where it is
- * called, with ta and tb known; a larger one goes to the blocks. */
+ * Inline, so that a small product (the motor's 2 x 3) or one with a short inner index runs
+ * its plain loops where it is called, with ta and tb known; a larger one goes to the blocks. */
 IC_INLINE void ic_gemm(int ta, int tb, int m, int n, int k, ic_real alpha, const ic_real* A,
                        int lda, const ic_real* B, int ldb, ic_real beta, ic_real* C, int ldc) {
   ic_operands o;
-  if (m < 4 && n < 4) {
+  if ((m < 4 && n < 4) || k < 4) {  /* a small block, or a short inner index (a rank-nu
+                                      * update): a block's 16 loads and stores cost more */
     int i, j, l;
     for (j = 0; j < n; ++j) {
       ic_real* c = C + j * ldc;
