@@ -65,16 +65,19 @@ def export(nlp: Nlp, output: Path, source_name: str, compile_and_run: bool = Tru
 
 def simulate(nlp: Nlp, steps: int, plant_file: str | None, schedule_file: str | None,
              disturbance: Any, compiled: str | None,
-             progress: Callable[[int], None] | None = None, plant_integrator: str = "rk4",
-             plant_steps: int = plants.PLANT_SUBSTEPS) -> closed_loop.SimulationResult:
-    """`impactc simulate`: the MPC at its sample time against a plant."""
+             progress: Callable[[int], None] | None = None,
+             plant_integrator: str | None = None,
+             plant_steps: int | None = None) -> closed_loop.SimulationResult:
+    """`impactc simulate`: the MPC at its sample time against a plant (integrated as the
+    command line says, else as the plant file's `simulation` key says, else by RK4 x 20)."""
     p = nlp.p_default.copy()
     controller = closed_loop.CompiledController(Path(compiled), nlp, p) if compiled else \
         closed_loop.CasadiController(nlp, p)
     dt = nlp.problem.sample_time
     plant = plants.file_plant(plant_file, nlp, dt, plant_integrator, plant_steps) \
         if plant_file else \
-        plants.model_plant(nlp, dt, plant_steps, plant_integrator)
+        plants.model_plant(nlp, dt, plant_steps or plants.PLANT_SUBSTEPS,
+                           plant_integrator or "rk4")
     events = closed_loop.load_schedule(schedule_file, nlp.problem) if schedule_file else []
     return closed_loop.simulate(nlp, steps, controller, plant, p, events, disturbance,
                                 progress=progress)

@@ -330,3 +330,42 @@ def test_a_plant_file_takes_the_plant_integrator_too() -> None:
     cvodes = file_plant(path, nlp, dt, integrator="cvodes")(x, u, nlp.p_default, 0.0)
     np.testing.assert_allclose(cvodes, rk4, rtol=1e-7, atol=1e-9)
     assert not np.allclose(rk4, x)  # it moved
+
+
+def _plant_with(tmp_path: Path, simulation: str) -> str:
+    text = (ROOT / "examples" / "tour" / "motor_plant.yaml").read_text()
+    path = tmp_path / "plant.yaml"
+    path.write_text(text + simulation)
+    return str(path)
+
+
+def test_a_plant_files_simulation_key_chooses_its_integrator(tmp_path: Path) -> None:
+    """`simulation: {integrator, steps}` in a plant file, the command line's choice winning;
+    the references are the same plant integrated as the arguments say."""
+    from impactc.simulate.plants import file_plant
+    nlp = nlp_of("motor")
+    plain = str(ROOT / "examples" / "tour" / "motor_plant.yaml")
+    dt = nlp.problem.sample_time
+    x, u, p = np.array([0.3, -2.0]), np.array([1.5]), nlp.p_default
+
+    def run(path: str, **how) -> np.ndarray:
+        return file_plant(path, nlp, dt, **how)(x, u, p, 0.0)
+    cvodes_file = _plant_with(tmp_path, "simulation: {integrator: cvodes}\n")
+    np.testing.assert_array_equal(run(cvodes_file), run(plain, integrator="cvodes"))
+    assert not np.array_equal(run(cvodes_file), run(plain))  # not the default RK4 x 20
+    np.testing.assert_array_equal(run(cvodes_file, integrator="rk4", substeps=7),
+                                  run(plain, substeps=7))
+    steps_file = _plant_with(tmp_path, "simulation: {steps: 3}\n")
+    np.testing.assert_array_equal(run(steps_file), run(plain, substeps=3))
+    problem = str(ROOT / "problems" / "motor.yaml")
+    ok = run_cli("simulate", problem, "--plant", cvodes_file, "--steps", "3")
+    assert ok.returncode == 0, ok.stderr
+
+
+def test_a_plant_files_unknown_integrator_is_a_positioned_error(tmp_path: Path) -> None:
+    path = _plant_with(tmp_path, "simulation:\n  integrator: euler\n")
+    result = run_cli("simulate", str(ROOT / "problems" / "motor.yaml"), "--plant", path,
+                     "--steps", "2")
+    assert result.returncode == 1
+    line = len((ROOT / "examples" / "tour" / "motor_plant.yaml").read_text().splitlines()) + 2
+    assert re.search(rf"plant\.yaml:{line}:\d+: error: .*euler", result.stderr), result.stderr

@@ -58,18 +58,20 @@ def _disturbance(text: str | None, nu: int) -> Any:
               help="Run the controller through an exported folder's Python bindings.")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False), help="Write a CSV.")
 @click.option("--plant-integrator", type=click.Choice(["rk4", "cvodes", "idas"]),
-              default="rk4", show_default=True,
-              help="How the model plant is integrated over a sample: fixed-step RK4 "
-                   "(collocation for a DAE), or SUNDIALS' cvodes (ODE) / idas (DAE), adaptive "
-                   "and implicit, for stiff models.")
-@click.option("--plant-steps", type=click.IntRange(min=1), default=20, show_default=True,
-              help="The fixed-step plant's steps per sample.")
+              help="How the plant is integrated over a sample: fixed-step RK4 (collocation "
+                   "for a DAE), or SUNDIALS' cvodes (ODE) / idas (DAE), adaptive and "
+                   "implicit, for stiff models. Default: a plant file's simulation key, else "
+                   "rk4.")
+@click.option("--plant-steps", type=click.IntRange(min=1),
+              help="The fixed-step plant's steps per sample. Default: a plant file's "
+                   "simulation key, else 20.")
 @_problem_options
 @click.option("--plot", type=click.Path(dir_okay=False), help="Plot the loop to a PNG.")
 @_guarded
 def simulate(file: str, duration: float | None, steps: int | None, plant: str | None,
              schedule: str | None, disturbance: str | None, compiled: str | None,
-             csv_path: str | None, plant_integrator: str, plant_steps: int, plot: str | None,
+             csv_path: str | None, plant_integrator: str | None, plant_steps: int | None,
+             plot: str | None,
              **problem: Any) -> int:
     """Run the problem's MPC in closed loop against a plant."""
 

@@ -130,14 +130,18 @@ def _dae_plant(nlp: Nlp, dt: float, substeps: int = PLANT_SUBSTEPS) -> Plant:
     return plant
 
 
-def file_plant(path: str, nlp: Nlp, sample_time: float, integrator: str = "rk4",
-               substeps: int = PLANT_SUBSTEPS) -> Plant:
+def file_plant(path: str, nlp: Nlp, sample_time: float, integrator: str | None = None,
+               substeps: int | None = None) -> Plant:
     """Another model file as plant: same differential states and controls, its own equations
-    (constants and default parameters)."""
+    (constants and default parameters), integrated as its `simulation` key says unless the
+    caller (the command line) says otherwise."""
     source = load_source(path)
     errors = check_against_schema(source, source.data, definition="model")
     if errors:
         raise ProblemError(errors)
+    simulation = source.data.get("simulation") or {}
+    integrator = integrator or simulation.get("integrator", "rk4")
+    substeps = substeps or simulation.get("steps", PLANT_SUBSTEPS)
     collector = Collector()
     where = ModelSource(source, ())
     symbolic = symbolic_type((source.data.get("equations") or {}).get("external"),
