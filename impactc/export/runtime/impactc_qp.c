@@ -708,7 +708,7 @@ IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
 
 IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const int* ng,
                           ic_qp_stage* stages, ic_lq_stage* lq_stages, ic_arena* a) {
-  int k, side, ne_max = 1;
+  int k, ne_max = 1;
   for (k = 0; k <= N; ++k) {
     int nc = nu[k] + nx[k] + ng[k];
     if (nc > ne_max) ne_max = nc;
@@ -728,43 +728,15 @@ IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
     s->nxn = nn;
     s->ng = g;
     s->nc = nc;
-    s->R = ic_take(a, u * u);
-    s->S = ic_take(a, u * n);
-    s->Q = ic_take(a, n * n);
-    s->r = ic_take(a, u);
-    s->q = ic_take(a, n);
-    s->A = ic_take(a, nn * (n + u));
+#define IC_QP_TAKE(name, size) s->name = ic_take(a, size);
+#define IC_QP_TAKE2(name, side, size) s->name[side] = ic_take(a, size);
+#define IC_QP_TAKE_INT(name, size) s->name = ic_take_int(a, size);
+    IC_QP_STAGE_ARRAYS(IC_QP_TAKE, IC_QP_TAKE2, n, u, g, nn, nc)
+    IC_QP_STAGE_INT_ARRAYS(IC_QP_TAKE_INT, n, u, g, nn, nc)
+#undef IC_QP_TAKE
+#undef IC_QP_TAKE2
+#undef IC_QP_TAKE_INT
     s->B = s->A + nn * n;
-    s->b = ic_take(a, nn);
-    s->lb = ic_take(a, nc);
-    s->ub = ic_take(a, nc);
-    s->D = ic_take(a, g * u);
-    s->C = ic_take(a, g * n);
-    s->u = ic_take(a, u);
-    s->x = ic_take(a, n);
-    s->lam = ic_take(a, n);
-    s->mu = ic_take(a, nc);
-    s->y = ic_take(a, nc);
-    for (side = 0; side < 2; ++side) {
-      s->t[side] = ic_take(a, nc);
-      s->z[side] = ic_take(a, nc);
-      s->s[side] = ic_take(a, nc);
-      s->w[side] = ic_take(a, nc);
-      s->dt[side] = ic_take(a, nc);
-      s->dz[side] = ic_take(a, nc);
-      s->ds[side] = ic_take(a, nc);
-      s->dw[side] = ic_take(a, nc);
-      s->res[side] = ic_take(a, nc);
-    }
-    s->soft = ic_take(a, nc);
-    s->wrk = ic_take(a, 2 * nc + u + n);
-    s->du = ic_take(a, u);
-    s->dx = ic_take(a, n);
-    s->dlam = ic_take(a, n);
-    s->dnu = ic_take(a, nc);
-    s->nu_eq = ic_take(a, nc);
-    s->kind = ic_take_int(a, nc);
-    s->active = ic_take_int(a, nc);
     /* the recursion reads the dynamics where the QP keeps them (neither writes them) */
     lq_stages[k].A = s->A;
     lq_stages[k].B = s->B;

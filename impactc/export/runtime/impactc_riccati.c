@@ -512,46 +512,18 @@ IC_STATIC int ic_lq_setup(ic_lq* lq, int N, const int* nx, const int* nu, int ne
   lq->stages = stages;
   for (k = 0; k <= N; ++k) {
     ic_lq_stage* s = &stages[k];
-    int n = nx[k], u = nu[k], nn = k < N ? nx[k + 1] : 0, m = ne_max + nn;
+    int n = nx[k], u = nu[k], nn = k < N ? nx[k + 1] : 0;
     s->nx = n;
     s->nu = u;
     s->nxn = nn;
     s->ne = 0;
-    s->R = ic_take(a, u * u);
-    s->S = ic_take(a, u * n);
-    s->Q = ic_take(a, n * n);
-    s->A = ic_take(a, nn * (n + u));
+#define IC_LQ_TAKE(name, size) s->name = ic_take(a, size);
+#define IC_LQ_TAKE_INT(name, size) s->name = ic_take_int(a, size);
+    IC_LQ_STAGE_ARRAYS(IC_LQ_TAKE, n, u, nn, lq->ld_rows, ne_max)
+    IC_LQ_STAGE_INT_ARRAYS(IC_LQ_TAKE_INT, n, u, nn, lq->ld_rows, ne_max)
+#undef IC_LQ_TAKE
+#undef IC_LQ_TAKE_INT
     s->B = s->A + nn * n;
-    s->r = ic_take(a, u);
-    s->q = ic_take(a, n);
-    s->b = ic_take(a, nn);
-    s->Eu = ic_take(a, lq->ld_rows * u);
-    s->Ex = ic_take(a, lq->ld_rows * n);
-    s->e = ic_take(a, ne_max);
-    s->Quu = ic_take(a, u * u);
-    s->Qux = ic_take(a, u * n);
-    s->K = ic_take(a, u * n);
-    s->P = ic_take(a, n * n);
-    s->Lyy = ic_take(a, u * u);
-    s->Fu = ic_take(a, u * m);
-    s->tau = ic_take(a, u + 1);
-    s->Qh = ic_take(a, u * u);
-    s->X12 = ic_take(a, u * m);
-    s->H = ic_take(a, n * n);
-    s->C3 = ic_take(a, n * m);
-    s->perm = ic_take_int(a, m);
-    s->perm_h = ic_take_int(a, m);
-    s->k = ic_take(a, u);
-    s->p = ic_take(a, n);
-    s->h = ic_take(a, n);
-    s->qu = ic_take(a, u);
-    s->g = ic_take(a, m);
-    s->hfull = ic_take(a, m);
-    s->u = ic_take(a, u);
-    s->x = ic_take(a, n);
-    s->lam = ic_take(a, n);
-    s->mu = ic_take(a, ne_max);
-    s->nu_h = ic_take(a, n);
     s->mh = 0;
   }
   lq->work = ic_take(a, 6 * (m_max + nx_max + nu_max) * (nx_max + nu_max + 2) + 64);

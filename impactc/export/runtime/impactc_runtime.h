@@ -265,23 +265,49 @@ typedef struct {
   char mark;               /* how the last step was taken, for print_level 1 */
 } ic_sqp;
 
-/* ---- the memory of ic_sqp_setup, per stage and once (exactly what the setup functions
- * cut; tests/c/runtime/memory_check.c checks that the two agree) ---- */
+/* ---- the memory of ic_sqp_setup, per stage and once: each stage's arrays are one X-macro
+ * list (X(name, size), in the order the setup cuts them) that both the setup and the sizes
+ * below are made from, so that the two cannot disagree (tests/c/runtime/memory_check.c
+ * checks them all the same) ---- */
 #define IC_M1(n) ((n) > 0 ? (n) : 1)
+/* the recursion's stage with nx_, nu_, the next stage's nx (nn_), ld_ rows of room for its
+ * own rows, ne_ of them at most; B is not in it: it follows A, in A's array */
+#define IC_LQ_STAGE_ARRAYS(X, nx_, nu_, nn_, ld_, ne_) \
+  X(R, (nu_) * (nu_)) X(S, (nu_) * (nx_)) X(Q, (nx_) * (nx_)) X(A, (nn_) * ((nx_) + (nu_))) \
+  X(r, nu_) X(q, nx_) X(b, nn_)                          /* the stage's data */ \
+  X(Eu, (ld_) * (nu_)) X(Ex, (ld_) * (nx_)) X(e, ne_)    /* its own rows */ \
+  X(Quu, (nu_) * (nu_)) X(Qux, (nu_) * (nx_)) X(K, (nu_) * (nx_)) X(P, (nx_) * (nx_)) \
+  X(Lyy, (nu_) * (nu_)) X(Fu, (nu_) * ((ne_) + (nn_))) X(tau, (nu_) + 1) X(Qh, (nu_) * (nu_)) \
+  X(X12, (nu_) * ((ne_) + (nn_))) X(H, (nx_) * (nx_)) X(C3, (nx_) * ((ne_) + (nn_))) \
+  X(k, nu_) X(p, nx_) X(h, nx_) X(qu, nu_) X(g, (ne_) + (nn_)) X(hfull, (ne_) + (nn_)) \
+  X(u, nu_) X(x, nx_) X(lam, nx_) X(mu, ne_) X(nu_h, nx_)
+#define IC_LQ_STAGE_INT_ARRAYS(X, nx_, nu_, nn_, ld_, ne_) \
+  X(perm, (ne_) + (nn_)) X(perm_h, (ne_) + (nn_))
+/* the QP's stage with nx_, nu_, ng_ rows, the next stage's nx (nn_), nc_ = nu_ + nx_ + ng_
+ * entries; B follows A in A's array; each entry's two sides' arrays ([0], [1]) are listed as
+ * pairs (Y2: name, side, size) */
+#define IC_QP_STAGE_ARRAYS(X, Y2, nx_, nu_, ng_, nn_, nc_) \
+  X(R, (nu_) * (nu_)) X(S, (nu_) * (nx_)) X(Q, (nx_) * (nx_)) X(r, nu_) X(q, nx_) \
+  X(A, (nn_) * ((nx_) + (nu_))) X(b, nn_) X(lb, nc_) X(ub, nc_) X(D, (ng_) * (nu_)) \
+  X(C, (ng_) * (nx_)) X(u, nu_) X(x, nx_) X(lam, nx_) X(mu, nc_) X(y, nc_) \
+  Y2(t, 0, nc_) Y2(z, 0, nc_) Y2(s, 0, nc_) Y2(w, 0, nc_) Y2(dt, 0, nc_) Y2(dz, 0, nc_) \
+  Y2(ds, 0, nc_) Y2(dw, 0, nc_) Y2(res, 0, nc_) \
+  Y2(t, 1, nc_) Y2(z, 1, nc_) Y2(s, 1, nc_) Y2(w, 1, nc_) Y2(dt, 1, nc_) Y2(dz, 1, nc_) \
+  Y2(ds, 1, nc_) Y2(dw, 1, nc_) Y2(res, 1, nc_) \
+  X(soft, nc_) X(wrk, 2 * (nc_) + (nu_) + (nx_)) X(du, nu_) X(dx, nx_) X(dlam, nx_) \
+  X(dnu, nc_) X(nu_eq, nc_)
+#define IC_QP_STAGE_INT_ARRAYS(X, nx_, nu_, ng_, nn_, nc_) X(kind, nc_) X(active, nc_)
+#define IC_STAGE_SIZE(name, size) + IC_M1(size)
+#define IC_STAGE_SIZE2(name, side, size) + IC_M1(size)
 /* a stage with nx, nu, ng, the next stage's nx (nn), nps stage parameters, and L the most
- * entries (nu + nx + ng) of any stage */
+ * entries (nu + nx + ng) of any stage (the recursion's room for rows) */
 #define IC_LQ_STAGE_DOUBLES(nx, nu, nn, L) \
-  (IC_M1((nu) * (nu)) * 4 + IC_M1((nu) * (nx)) * 3 + IC_M1((nx) * (nx)) * 3 + \
-   IC_M1((nn) * ((nx) + (nu))) + IC_M1(nu) * 4 + IC_M1(nx) * 6 + IC_M1(nn) + \
-   IC_M1((L) * (nu)) + IC_M1((L) * (nx)) + IC_M1(L) * 2 + IC_M1((nu) * ((L) + (nn))) * 2 + \
-   IC_M1((nu) + 1) + IC_M1((nx) * ((L) + (nn))) + IC_M1((L) + (nn)) * 2)
-#define IC_LQ_STAGE_INTS(nx, nu, nn, L) (IC_M1((L) + (nn)) * 2)
+  (0 IC_LQ_STAGE_ARRAYS(IC_STAGE_SIZE, nx, nu, nn, L, L))
+#define IC_LQ_STAGE_INTS(nx, nu, nn, L) (0 IC_LQ_STAGE_INT_ARRAYS(IC_STAGE_SIZE, nx, nu, nn, L, L))
 #define IC_QP_STAGE_DOUBLES(nx, nu, ng, nn) \
-  (IC_M1((nu) * (nu)) + IC_M1((nu) * (nx)) + IC_M1((nx) * (nx)) + IC_M1(nu) * 3 + \
-   IC_M1(nx) * 5 + IC_M1((nn) * ((nx) + (nu))) + IC_M1(nn) + \
-   IC_M1((ng) * (nu)) + IC_M1((ng) * (nx)) + IC_M1((nu) + (nx) + (ng)) * 25 + \
-   IC_M1(2 * ((nu) + (nx) + (ng)) + (nu) + (nx)))
-#define IC_QP_STAGE_INTS(nx, nu, ng, nn) (IC_M1((nu) + (nx) + (ng)) * 2)
+  (0 IC_QP_STAGE_ARRAYS(IC_STAGE_SIZE, IC_STAGE_SIZE2, nx, nu, ng, nn, (nu) + (nx) + (ng)))
+#define IC_QP_STAGE_INTS(nx, nu, ng, nn) \
+  (0 IC_QP_STAGE_INT_ARRAYS(IC_STAGE_SIZE, nx, nu, ng, nn, (nu) + (nx) + (ng)))
 #define IC_SQP_STAGE_SIZE(name, size) + IC_M1(size)
 #define IC_SQP_STAGE_DOUBLES(nx, nu, ng, nn, nps) \
   (0 IC_SQP_STAGE_ARRAYS(IC_SQP_STAGE_SIZE, nx, nu, ng, nn, nps))
