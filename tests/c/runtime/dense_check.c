@@ -17,14 +17,7 @@
 
 #define MAX 4096
 
-static double read_number(void) {
-  double v;
-  if (scanf("%lf", &v) != 1) {
-    fprintf(stderr, "bad input\n");
-    exit(2);
-  }
-  return v;
-}
+#include "check_input.h"
 
 static int read_int(void) { return (int)read_number(); }
 

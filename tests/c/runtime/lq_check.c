@@ -10,19 +10,7 @@
 #include "impactc_dense.c"
 #include "impactc_riccati.c"
 
-static double read_number(void) {
-  double v;
-  if (scanf("%lf", &v) != 1) {
-    fprintf(stderr, "bad input\n");
-    exit(2);
-  }
-  return v;
-}
-
-static void read_into(double* x, int n) {
-  int i;
-  for (i = 0; i < n; ++i) x[i] = read_number();
-}
+#include "check_input.h"
 
 static void print_vector(const char* label, const double* x, int n) {
   int i;
