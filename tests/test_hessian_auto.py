@@ -38,7 +38,7 @@ def _rti_loop(builds, hessian: str, steps: int = 30) -> dict[str, list]:
     nlp = compile_nlp(ROOT / "problems" / "cart_pendulum.yaml",
                       Overrides(solver="impactc_sqp", solver_options=options))
     folder = builds.folder(f"cart_pendulum-rti-{hessian}",
-                           lambda out: build(nlp, out, "cart_pendulum.yaml"))
+                           lambda out: build(nlp, out, "cart_pendulum.yaml", smoke=False))
     return run_loop(folder, "cart_pendulum", steps)
 
 
