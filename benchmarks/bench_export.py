@@ -280,23 +280,27 @@ def scaling(rows: list[Row]) -> list[str]:
 
 # what the profile below says would close the targets that are missed (not measured here)
 CLOSING = [
-    "What would close the missed targets, from the profile below:",
+    "What would close the missed targets, from the profile below and this round's trials:",
     "",
-    "- the motor (tiny stages): the dense kernels are 40 % of its instructions, loops sized at "
-    "run time around 2x2 and 1x2 blocks; kernels specialized to the stage sizes at compile "
-    "time (the generated header knows them) would remove most of that;",
-    "- the QP's self-check (9 % on the motor) could run only where the factorization was "
-    "regularized or ill-conditioned, and the residual test (12 %) could reuse the QP's "
-    "gradients instead of a second evaluation;",
-    "- the cart pendulum and the chain (exact Hessian): the Hessians of the RK4 step are 39 % "
-    "of the cart pendulum's instructions and most of its generated C and build time; a "
-    "Hessian by forward-over-adjoint AD of the integrator instead of a symbolic one, or the "
-    "Gauss-Newton option, which is within 1.5x of the cart pendulum target and within 5 % of "
-    "the chain's;",
-    "- the cart pendulum at N 200: the cost per QP iteration is linear (see above) but the "
-    "QP iterations per step grow in the transient (the active set's 6 changes run out and the "
-    "interior point takes over); a warm start shifted by a stage is the option to try "
-    "(`--option shift=true`).",
+    "- the chain: with `hessian: auto` its hot steps skip the exact Hessian, but the "
+    "Gauss-Newton Hessian of its integrated cost still differentiates RK4 twice (a quarter "
+    "of the step) and the register-blocked products run at about 3 instructions per "
+    "multiply-add (GCC 12 at -O2 keeps the 4 x 4 block's sums in scalar registers, no SIMD); "
+    "a Gauss-Newton Hessian as J'WJ from the quadrature nodes' Jacobians computed in the "
+    "runtime (not symbolically: that was tried, 259 M instructions against 194 M), a "
+    "square-root Riccati (Cholesky of P: half the flops of A'PA) and partial condensing are "
+    "what is left;",
+    "- the motor (tiny stages): loops sized at run time around 2 x 2 blocks, the residual test "
+    "and the QP's self-check; kernels specialized to the stage sizes at compile time would "
+    "remove most of the first;",
+    "- the builds and the generated C: CasADi's symbolic Hessians of the RK4 step are most of "
+    "the cart pendulum's C and build time, and `auto` carries two of them; a Hessian by "
+    "forward-over-adjoint AD of one integrator step, called per stage, would shrink both;",
+    "- the worst RTI step: not profiled this round; a step whose QP leaves the warm active set "
+    "for the interior point (in the cart pendulum's transient) is where to look;",
+    "- the cart pendulum at N 200: the cost per QP iteration is linear (see above), but in the "
+    "transient the hot Gauss-Newton iterations take more SQP iterations per step than the "
+    "exact Hessian (3.5 against 2.0).",
 ]
 
 
