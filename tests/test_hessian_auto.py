@@ -1,6 +1,6 @@
 """Stage: export, impactc_sqp's default Hessian (`hessian: auto`): which problems get it (a
 quadratic objective, affine constraints: tracking MPC), and that the exported controller
-takes the Gauss-Newton Hessian in a hot solve (its first 3 iterations: tests/test_runtime.py
+takes the Gauss-Newton Hessian in a hot solve (its first iteration: tests/test_runtime.py
 counts them on a toy in C) and the exact one in a cold solve. The references are the
 solver's two explicit modes."""
 

@@ -291,7 +291,7 @@ def test_the_sqp_reaches_the_toys_optimum(sqp_program: Path, scenario: str,
 def test_auto_hessian_is_gauss_newton_in_a_hot_solves_first_iterations(
         sqp_program: Path, x0_hot: float) -> None:
     """options.hessian 2: a cold solve takes the exact Hessian throughout; a hot one (the last
-    solution kept, x_0 moved) the Gauss-Newton one for its first 3 iterations and the exact
+    solution kept, x_0 moved) the Gauss-Newton one for its first iteration and the exact
     one after, and reaches the optimum from the new x_0 (CasADi and ipopt's)."""
     result = subprocess.run([str(sqp_program), f"auto_{x0_hot}"], capture_output=True,
                             text=True, timeout=60)
@@ -304,11 +304,11 @@ def test_auto_hessian_is_gauss_newton_in_a_hot_solves_first_iterations(
     assert cold["status"] == 0 and cold["gn"] == 0
     assert cold["exact"] == cold["iterations"] * stages
     assert hot["status"] == 0 and hot["iterations"] >= 1
-    gn_iterations = min(hot["iterations"], 3)
+    gn_iterations = min(hot["iterations"], 1)
     assert hot["gn"] == gn_iterations * stages
     assert hot["exact"] == (hot["iterations"] - gn_iterations) * stages
     assert hot["objective"] == pytest.approx(toy_optimum(x0=x0_hot), rel=1e-8)
-    if x0_hot == 1.5:  # far enough that 3 Gauss-Newton iterations do not converge
+    if x0_hot == 1.5:  # far enough that one Gauss-Newton iteration does not converge
         assert hot["exact"] > 0
 
 

@@ -225,7 +225,7 @@ typedef struct {
   int rti;                 /* one QP per solve, no line search */
   int hessian;             /* what the glue's hessian is: 1 exact (regularized where
                             * indefinite), 0 Gauss-Newton; 2: both, hessian_gn for the first
-                            * IC_SQP_GN_ITERATIONS iterations of a hot solve, the exact one
+                            * IC_SQP_GN_ITERATIONS iteration(s) of a hot solve, the exact one
                             * after them and in a cold solve */
   int shift;               /* a hot start shifts the trajectory by one stage */
   int print_level;         /* 1: a line per iteration through print */

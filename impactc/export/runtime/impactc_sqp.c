@@ -79,15 +79,16 @@ IC_STATIC int ic_sqp_linearize(ic_sqp* sqp) {
   return IC_SQP_SOLVED;
 }
 
-/* In the auto mode (options.hessian 2), the first iterations of a hot solve (from the last
- * solution, its multipliers kept) take the Gauss-Newton Hessian: a warm-started MPC step
- * converges in one or two of them, each without the exact Hessian's evaluation (a third of
- * the chain's step). A solve that needs more has strongly nonlinear dynamics or large
- * multipliers, where Gauss-Newton's linear rate crawls, and goes on with the exact Hessian's
- * quadratic one; a cold solve (from a guess, far from any solution: Gauss-Newton's first
+/* In the auto mode (options.hessian 2), the first iteration of a hot solve (from the last
+ * solution, its multipliers kept) takes the Gauss-Newton Hessian: a warm-started MPC step
+ * mostly converges in it, without the exact Hessian's evaluation (a third of the chain's
+ * step). A solve that needs more goes on with the exact Hessian's quadratic rate (more
+ * Gauss-Newton iterations cost more than they save: the cart pendulum's loop at N 200 took
+ * 3.54 SQP iterations a step with 3 of them, 2.54 with 1, 2.04 exact; at N 40 1.41, 1.13 and
+ * 1.11); a cold solve (from a guess, far from any solution: Gauss-Newton's first
  * steps there can lead to another local optimum than the exact Hessian's) takes the exact
  * one throughout. */
-#define IC_SQP_GN_ITERATIONS 3
+#define IC_SQP_GN_ITERATIONS 1
 
 /* The Hessian of every stage at the iterate, with the current multipliers */
 IC_STATIC int ic_sqp_hessian(ic_sqp* sqp) {
