@@ -299,8 +299,8 @@ CLOSING = [
     "- the worst RTI step: not profiled this round; a step whose QP leaves the warm active set "
     "for the interior point (in the cart pendulum's transient) is where to look;",
     "- the cart pendulum at N 200: the cost per QP iteration is linear (see above), but in the "
-    "transient the hot Gauss-Newton iterations take more SQP iterations per step than the "
-    "exact Hessian (3.5 against 2.0).",
+    "transient a hot solve's Gauss-Newton iteration adds SQP iterations (2.54 a step against "
+    "the exact Hessian's 2.04) and the QP iterations per step grow (18 at N 200).",
 ]
 
 
