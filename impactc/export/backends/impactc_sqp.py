@@ -7,7 +7,7 @@ form. CasADi generates, once per stage class, the class's functions and their de
                or with `hessian: gauss_newton` of sigma l alone (the Gauss-Newton Hessian
                of an objective that is a sum of squares of x and u, as in tracking MPC);
                with `hessian: auto` (the default) both, where the problem is a least-squares
-               one (see least_squares), the Gauss-Newton one first
+               one (see least_squares), the Gauss-Newton one for a hot solve's first iteration
     bounds_<f> (ps) -> (lbx, ubx, lbu, ubu, lg, ug)
 
 so that the generated code does not grow with N. Classes whose functions are the same (the
@@ -73,7 +73,7 @@ def options_of(nlp: Nlp) -> dict[str, Any]:
 
 
 # the runtime's options.hessian for each mode: the glue's hess is the Gauss-Newton one (0) or
-# the exact one (1); 2: both, the Gauss-Newton one for a solve's first iterations
+# the exact one (1); 2: both, the Gauss-Newton one for a hot solve's first iteration
 HESSIAN_MODES = {"gauss_newton": 0, "exact": 1, "auto": 2}
 
 
@@ -227,7 +227,8 @@ def _patterns(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
 
 def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     ocp, N = nlp.stages, nlp.N
-    (distinct,), uses = _shared(ocp, hessian_mode(nlp))
+    mode = hessian_mode(nlp)  # once: it differentiates every objective term
+    (distinct,), uses = _shared(ocp, mode)
     options = options_of(nlp)
     classes, unit_x, unit_u = [], [], []
     for c, picks in zip(ocp.classes, uses, strict=True):
@@ -288,12 +289,12 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "x_total": max(1, x_nominal.size), "u_total": max(1, u_nominal.size),
         "multiplier_total": max(1, sum(d[3] + d[0] + d[1] + d[2] for d in stage_dims)),
         "options": {k: c_option(v) for k, v in options.items()},
-        "hessian_mode": HESSIAN_MODES[hessian_mode(nlp)],
+        "hessian_mode": HESSIAN_MODES[mode],
         "max_iter": int(options["max_iter"]),
         **_patterns(distinct),
         "c_sources": [code.source], "runtime_files": list(RUNTIME),
         "solver_manifest": {"name": "impactc_sqp", "options": options,
-                            "hessian": hessian_mode(nlp)},
+                            "hessian": mode},
         "statuses": STATUSES,
     }
 
