@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from impactc.frontend.overrides import Overrides
+from impactc.pipeline import compile_nlp
 from impactc.simulate.closed_loop import closed_loop
 from impactc.solve.solver import Solver
 
@@ -304,9 +306,62 @@ def test_a_horizon_of_constants_is_that_number(tmp_path: Path) -> None:
     assert expression.objective == pytest.approx(number.objective, rel=1e-12)
 
 
+T_OF_PARAMETERS = T_EXPRESSION.replace("  p0: {value: [1.0]}\n",
+                                       "  p0: {value: [1.0]}\n  Tp: {value: [2.0]}\n"
+                                       "  wide: {shape: 2, value: [1.0, 2.0]}\n")
+
+
+def test_a_horizon_of_parameters_is_that_expression_at_their_values(tmp_path: Path) -> None:
+    """ipopt on T = Tp/omega0 + 0.5 against the same problem with T the number, at Tp's
+    default (T 1.5) and at Tp set to 3 (T 2)."""
+    from test_format_features import solve_file
+    (tmp_path / "a.yaml").write_text(T_OF_PARAMETERS.replace("HORIZON", "Tp/omega0 + 0.5"))
+    nlp, nominal = solve_file(tmp_path / "a.yaml")
+    assert nlp.problem.horizon.kind == "expression" and nlp.problem.nominal_T == 1.5
+    for T, parameters in ((1.5, {}), (2.0, {"Tp": 3.0})):
+        (tmp_path / "b.yaml").write_text(T_OF_PARAMETERS.replace("HORIZON", str(T)))
+        _, number = solve_file(tmp_path / "b.yaml")
+        _, expression = solve_file(tmp_path / "a.yaml", parameters=parameters)
+        assert expression.T == pytest.approx(T, rel=1e-15)
+        assert expression.objective == pytest.approx(number.objective, rel=1e-10)
+    assert abs(expression.objective - nominal.objective) > 1e-3  # T moved the optimum
+
+
+@pytest.mark.c
+@pytest.mark.parametrize("solver", ["impactc_sqp", "sqpmethod"])
+def test_the_exported_horizon_of_parameters_follows_them(tmp_path: Path, solver: str) -> None:
+    """The exported controller's pool T is the expression at its parameters, read only, and
+    its solve with Tp set equals ipopt's solve of the fixed horizon."""
+    from test_format_features import solve_file
+
+    from impactc.solve.compiled import compiled_folder, load_controller
+    path = tmp_path / "a.yaml"
+    path.write_text(T_OF_PARAMETERS.replace("HORIZON", "Tp/omega0 + 0.5"))
+    (tmp_path / "b.yaml").write_text(T_OF_PARAMETERS.replace("HORIZON", "2.0"))
+    _, reference = solve_file(tmp_path / "b.yaml")
+    nlp = compile_nlp(path, Overrides(solver=solver))
+    if solver == "sqpmethod":
+        from impactc.export.build import build
+        build(nlp, tmp_path / "out", path.name)
+        m = load_controller(tmp_path / "out", "th")
+    else:
+        m = load_controller(compiled_folder(nlp), "th")
+    m.freshstart()
+    assert float(np.ravel(m.get("T"))[0]) == pytest.approx(1.5, rel=1e-15)
+    m.set("p", nlp.parameter_vector({"Tp": 3.0}))
+    assert float(np.ravel(m.get("T"))[0]) == pytest.approx(2.0, rel=1e-15)
+    assert m.solve() == 0
+    assert m.stats["objective"] == pytest.approx(reference.objective, rel=1e-7)
+    assert float(np.ravel(m.get("T"))[0]) == pytest.approx(2.0, rel=1e-15)
+    with pytest.raises(Exception, match="code -5"):  # IMPACT_ERR_READ_ONLY
+        m.set("T", [4.0])
+
+
 @pytest.mark.parametrize("horizon, message", [
-    ("2*p0", "takes constants and numbers only; for a horizon that is a run-time parameter "
-             "(p0), use T: {parameter: NAME}"),
+    ("2*wide", "the horizon T must be a scalar, not 2x1"),
+    ("'wide[0]*Tp'", "the horizon T takes scalar parameters without grid; 'wide' is not one"),
+    ("Tp - 3", "the horizon T = Tp - 3 is -1.0 at the parameters' values; it must be finite "
+               "and positive"),
     ("-omega0", "must be a finite positive number"),
     ("omega1", "unknown name 'omega1' (did you mean 'omega0'?)"),
 ])
@@ -314,9 +369,9 @@ def test_a_horizon_expression_that_cannot_be_is_a_positioned_error(tmp_path: Pat
                                                                     horizon: str,
                                                                     message: str) -> None:
     path = tmp_path / "th.yaml"
-    path.write_text(T_EXPRESSION.replace("HORIZON", horizon))
+    path.write_text(T_OF_PARAMETERS.replace("HORIZON", horizon))
     result = run_cli("check", str(path))
-    assert result.returncode == 1 and "th.yaml:10:" in result.stderr
+    assert result.returncode == 1 and "th.yaml:12:" in result.stderr
     assert message in result.stderr, result.stderr
 
 

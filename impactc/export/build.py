@@ -220,8 +220,16 @@ BOARD_FILES = ("impactc_mps2.ld", "impactc_mps2_startup.c")
 
 
 def common_functions(nlp: Nlp) -> dict[str, ca.Function]:
-    """What the common API calls besides the backend's functions: the plant's simulator."""
-    return {"simulate": renamed(nlp.simulator, f"{nlp.problem.name}_cg_simulate")}
+    """What the common API calls besides the backend's functions: the plant's simulator, and
+    the horizon where T is an expression of parameters."""
+    name = nlp.problem.name
+    functions = {"simulate": renamed(nlp.simulator, f"{name}_cg_simulate")}
+    horizon = nlp.problem.horizon
+    if horizon.kind == "expression":
+        p = ca.SX.sym("p", nlp.p_default.size)
+        functions["horizon"] = ca.Function(f"{name}_cg_horizon", [p], [horizon.of_parameters(
+            lambda parameter: p[int(nlp.p_index[parameter][0, 0])])], ["p"], ["T"])
+    return functions
 
 
 def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,

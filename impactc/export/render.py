@@ -96,13 +96,15 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str, backend: Backend) -> d
         "u_scale": c_numbers(np.array([v.scale for v in model.controls] or [1.0])),
         "z_scale": c_numbers(np.array([v.scale for v in model.algebraic] or [1.0])),
         "ps0_index": c_ints(nlp.stage_index[:, 0]),
-        "horizon_kind": {"fixed": 0, "free": 1, "parameter": 2}[horizon.kind],
+        "horizon_kind": {"fixed": 0, "free": 1, "parameter": 2, "expression": 3}[horizon.kind],
         "T_fixed": c_double(horizon.value), "T_nominal": c_double(problem.nominal_T),
         "T_parameter": int(nlp.p_index[horizon.parameter][0, 0]) if horizon.kind == "parameter"
         else -1,
         "T_doc": {"fixed": f"fixed at {horizon.value} (read only)",
                   "free": "free: set gives the guess, get the optimum",
-                  "parameter": f"the parameter '{horizon.parameter}'"}[horizon.kind],
+                  "parameter": f"the parameter '{horizon.parameter}'",
+                  "expression": f"{horizon.text}, of the parameters "
+                                f"{', '.join(horizon.parameters)} (read only)"}[horizon.kind],
         "x_current_index": x_current,
         "x_current_doc": f"the parameter '{problem.x_current}'" if problem.x_current else
         "none (no 'at: t0' constraint x == parameter)",

@@ -1,5 +1,6 @@
 """The horizon of a problem file: T fixed (a number, or an expression of the model's
-constants), free (a decision variable with its guess and bounds), or a run-time parameter."""
+constants), free (a decision variable with its guess and bounds), a run-time parameter, or
+an expression of scalar run-time parameters (and constants)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import casadi as ca
 from impactc.diagnostics import did_you_mean
 from impactc.errors import Collector
 from impactc.frontend.expressions import ExprError, parse_expression, report_expression_error
-from impactc.frontend.problem import Horizon, Parameter
+from impactc.frontend.problem import Horizon, Parameter, nominal_horizon
 from impactc.frontend.source import Source
 
 
@@ -21,7 +22,9 @@ def build_horizon(src: Source, data: dict, parameters: tuple[Parameter, ...],
     if isinstance(spec, str) and spec.strip() in {p.name for p in parameters}:
         spec = {"parameter": spec.strip()}  # `T: Tp` is the parameter horizon {parameter: Tp}
     elif isinstance(spec, str):
-        spec = _constant_horizon(src, spec, parameters, constants or {}, errors)
+        spec = _expression_horizon(src, spec, parameters, constants or {}, errors)
+        if isinstance(spec, Horizon):
+            return spec
         if spec is None:
             return Horizon("fixed", value=1.0)
     if not isinstance(spec, dict):
@@ -53,22 +56,41 @@ def build_horizon(src: Source, data: dict, parameters: tuple[Parameter, ...],
     return horizon
 
 
-def _constant_horizon(src: Source, text: str, parameters: tuple[Parameter, ...],
-                      constants: Any, errors: Collector) -> float | None:
-    """T as an expression of the model's constants (and pi): its value, or None after an
-    error. An expression of parameters is refused, naming {parameter: name}."""
+def _expression_horizon(src: Source, text: str, parameters: tuple[Parameter, ...],
+                        constants: Any, errors: Collector) -> float | Horizon | None:
+    """T as an expression: its value where it takes constants only, the horizon of kind
+    "expression" where it takes scalar parameters without grid, None after an error."""
     where = ("horizon", "T")
-    names = {p.name for p in parameters}
+    symbols = {p.name: ca.SX.sym(p.name, *p.shape) for p in parameters}
     try:
-        expr = parse_expression(text, {**dict(constants), **{n: ca.SX.sym(n) for n in names}})
+        expr = parse_expression(text, {**dict(constants), **symbols})
     except ExprError as err:
         report_expression_error(src, where, err, errors)
         return None
-    used = sorted(s.name() for s in ca.symvar(expr) if s.name() in names) \
-        if isinstance(expr, ca.SX) else []
-    if used or not (isinstance(expr, ca.DM) or expr.is_constant()):
-        errors.error(src.pos(where), "T as an expression takes constants and numbers only; for "
-                     f"a horizon that is a run-time parameter{' (' + used[0] + ')' if used else ''}"
-                     ", use T: {parameter: NAME}")
+    if isinstance(expr, (int, float)):
+        expr = ca.DM(expr)
+    if expr.shape != (1, 1):
+        errors.error(src.pos(where), f"the horizon T must be a scalar, not {expr.shape[0]}x"
+                     f"{expr.shape[1]}")
         return None
-    return float(ca.evalf(expr))
+    if isinstance(expr, ca.DM) or expr.is_constant():
+        value = float(ca.evalf(expr))
+        if not (math.isfinite(value) and value > 0):
+            errors.error(src.pos(where), f"the horizon T must be a finite positive number, "
+                         f"not {text} = {value}")
+            return None
+        return value
+    used = {p.name for p in parameters if ca.depends_on(expr, symbols[p.name])}
+    unfit = [p.name for p in parameters if p.name in used and (p.size != 1 or p.grid)]
+    if unfit:
+        errors.error(src.pos(where), f"the horizon T takes scalar parameters without grid; "
+                     f"'{unfit[0]}' is not one")
+        return None
+    names = tuple(p.name for p in parameters if p.name in used)
+    horizon = Horizon("expression", parameters=names, text=text.strip(), expression=ca.Function(
+        "horizon", [symbols[n] for n in names], [expr], list(names), ["T"]))
+    nominal = nominal_horizon(horizon, parameters)
+    if not (math.isfinite(nominal) and nominal > 0):
+        errors.error(src.pos(where), f"the horizon T = {text.strip()} is {nominal} at the "
+                     "parameters' values; it must be finite and positive")
+    return horizon

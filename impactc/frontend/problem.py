@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -97,12 +97,24 @@ class Parameter:
 
 @dataclass(frozen=True)
 class Horizon:
-    kind: str  # "fixed" | "free" | "parameter"
+    kind: str  # "fixed" | "free" | "parameter" | "expression"
     value: float = 0.0  # the fixed T
     guess: float = 0.0
     min: float = 0.0
     max: float = float("inf")
-    parameter: str = ""
+    parameter: str = ""  # the horizon parameter (kind "parameter")
+    # kind "expression": T = expression(*parameters), a Function of scalar parameters (the
+    # file's text is kept for messages and the printed IR)
+    parameters: tuple[str, ...] = ()
+    expression: Any = None
+    text: str = ""
+
+    def of_parameters(self, lookup: Callable[[str], Any]) -> Any:
+        """T where it depends on parameters ("parameter" or "expression"), from each
+        parameter's value or symbol that ``lookup(name)`` returns."""
+        if self.kind == "parameter":
+            return lookup(self.parameter)
+        return self.expression(*[lookup(name) for name in self.parameters])
 
 
 @dataclass(frozen=True)
@@ -167,10 +179,10 @@ def nominal_horizon(horizon: Horizon, parameters: tuple[Parameter, ...]) -> floa
     value of the horizon parameter."""
     if horizon.kind == "fixed":
         return horizon.value
-    if horizon.kind == "parameter":
+    if horizon.kind in ("parameter", "expression"):
+        defaults = {p.name: float(p.values[0, 0]) for p in parameters}
         # (1 while an unknown horizon parameter is still being reported)
-        match = [p for p in parameters if p.name == horizon.parameter]
-        return float(match[0].values[0, 0]) if match else 1.0
+        return float(horizon.of_parameters(lambda name: defaults.get(name, 1.0)))
     return horizon.guess
 
 
@@ -248,7 +260,9 @@ class Problem:
         h = self.horizon
         lines.append({"fixed": f"  horizon T = {h.value}",
                       "free": f"  horizon T free, guess {h.guess}, in [{h.min}, {h.max}]",
-                      "parameter": f"  horizon T = parameter {h.parameter}"}[h.kind])
+                      "parameter": f"  horizon T = parameter {h.parameter}",
+                      "expression": f"  horizon T = {h.text} (of parameters "
+                                    f"{', '.join(h.parameters)})"}[h.kind])
         for g in self.initial_guess:
             values = g.values if len(g.values) <= 6 else \
                 [*g.values[:3], "...", *g.values[-2:]]

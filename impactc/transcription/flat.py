@@ -264,9 +264,10 @@ def _trajectories(ocp: StageOcp, X: list[Any], U: list[Any], w: Any, p: Any,
     h = problem.horizon
     if h.kind == "free":
         T = w[T_index]
+    elif h.kind == "fixed":
+        T = ca.MX(h.value)
     else:
-        T = ca.MX(h.value) if h.kind == "fixed" else \
-            p[int(ocp.p_index[h.parameter][0, 0])]
+        T = h.of_parameters(lambda name: p[int(ocp.p_index[name][0, 0])])
     return {"X": ca.horzcat(*states), "U": ca.horzcat(*controls),
             "Z": ca.horzcat(*algebraic) if m.nz else ca.MX(0, N + 1), "T": T,
             "x_index": x_index.reshape(N + 1, m.nx), "u_index": u_index.reshape(N, m.nu),

@@ -177,7 +177,7 @@ class ClassBuilder:
             return ca.DM(h.value)
         if h.kind == "free":
             return get("T")
-        return self._parameter(params, h.parameter)[0]
+        return h.of_parameters(lambda name: self._parameter(params, name)[0])
 
     def _parameter(self, params: Any, name: str) -> Any:
         """A parameter's entries in the stage parameter vector."""
