@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -118,6 +119,26 @@ class Horizon:
 
 
 @dataclass(frozen=True)
+class Uncertainty:
+    """A scenario tree (robust multi-stage MPC): every combination of the uncertain
+    parameters' candidate values is a branch at each of the first ``robust_horizon`` stages."""
+
+    parameters: tuple[tuple[str, tuple[float, ...]], ...]  # (name, candidate values) each
+    robust_horizon: int
+    position: Position | None = None
+
+    def combinations(self) -> list[tuple[float, ...]]:
+        """The branches of a node: one value per uncertain parameter, do-mpc's order (the
+        last parameter's values fastest)."""
+        return list(itertools.product(*(values for _, values in self.parameters)))
+
+    def scenarios(self) -> list[tuple[int, ...]]:
+        """Every leaf of the tree as the combination it takes at each branching stage."""
+        count = len(self.combinations())
+        return list(itertools.product(range(count), repeat=self.robust_horizon))
+
+
+@dataclass(frozen=True)
 class Guess:
     """The initial guess of one variable on the grid: N + 1 values for a state or an
     algebraic state, N for a control."""
@@ -211,6 +232,7 @@ class Problem:
     # previous(u) in sum terms and path constraints: the IR's symbol for the controls of the
     # previous interval (at k = 0 the parameter U_PREV, the control applied last); None if unused
     previous: Any = None
+    uncertainty: Uncertainty | None = None  # a scenario tree over uncertain parameters
 
     def parameter(self, name: str) -> Parameter:
         return next(p for p in self.parameters if p.name == name)
@@ -263,6 +285,11 @@ class Problem:
                       "parameter": f"  horizon T = parameter {h.parameter}",
                       "expression": f"  horizon T = {h.text} (of parameters "
                                     f"{', '.join(h.parameters)})"}[h.kind])
+        if self.uncertainty is not None:
+            u = self.uncertainty
+            lines.append(f"  scenario tree: {len(u.scenarios())} scenarios, branching at the "
+                         f"first {u.robust_horizon} stage(s) over " + ", ".join(
+                             f"{name} in {list(values)}" for name, values in u.parameters))
         for g in self.initial_guess:
             values = g.values if len(g.values) <= 6 else \
                 [*g.values[:3], "...", *g.values[-2:]]

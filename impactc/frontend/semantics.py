@@ -40,6 +40,7 @@ from impactc.frontend.problem import (
     Term,
 )
 from impactc.frontend.source import JsonPath, ModelSource, Source
+from impactc.frontend.uncertainty import build_uncertainty
 from impactc.frontend.validation import ValidatedInput
 from impactc.registries import (
     DEFAULT_QPSOL,
@@ -90,11 +91,12 @@ def build_problem(validated: ValidatedInput) -> Problem:
                                        errors)
     if T_guess is not None and horizon.kind == "free":
         horizon = replace(horizon, guess=min(max(T_guess, horizon.min), horizon.max))
+    solver = _solver(src, data, errors)
     problem = Problem(
         name=data["name"], description=data.get("description", ""), file=src.file, model=model,
         parameters=parameters, horizon=horizon, initial_guess=guesses,
-        objective=objective, constraints=constraints,
-        method=method, solver=_solver(src, data, errors),
+        objective=objective, constraints=constraints, method=method, solver=solver,
+        uncertainty=build_uncertainty(src, data, parameters, method, solver, errors),
         **export_section(src, data, errors), t=t, T=T,
         source_hash=_hash(validated), warnings=tuple(errors.warnings),
         inputs=_inputs(validated), previous=previous if uses_previous else None)

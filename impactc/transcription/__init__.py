@@ -1,5 +1,5 @@
 """Transcription: Problem (IR 1) -> StageOcp (the stage form) -> Nlp (IR 2), by the method the
-problem names."""
+problem names; a problem with `uncertainty:` then becomes its scenario tree's Nlp."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from impactc.registries import METHODS
 from impactc.transcription.flat import flatten
 from impactc.transcription.intervals import INTERVALS
 from impactc.transcription.nlp import Nlp
+from impactc.transcription.scenario_tree import scenario_tree
 from impactc.transcription.stage_ocp import StageOcp
 from impactc.transcription.staging import stage_form
 
@@ -26,4 +27,5 @@ assert set(TRANSCRIBERS) == set(METHODS) == set(INTERVALS), \
 def transcribe(problem: Problem, method: Method | None = None) -> Nlp:
     """The NLP of ``problem`` by its own method, or by ``method`` when given (--method, --N)."""
     chosen = method or problem.method
-    return TRANSCRIBERS[chosen.type](stage_form(problem, chosen))
+    nlp = TRANSCRIBERS[chosen.type](stage_form(problem, chosen))
+    return nlp if problem.uncertainty is None else scenario_tree(nlp)

@@ -106,6 +106,8 @@ def fits(nlp: Nlp) -> list[str]:
     if nlp.method.type == "single_shooting":
         reasons.append("single shooting keeps only x_0 of the states, so the stages have no "
                        "state to work with; use multiple_shooting or direct_collocation")
+    if nlp.stages is None:
+        reasons.append("a scenario tree is not one chain of stages; export it with sqpmethod")
     return reasons
 
 
