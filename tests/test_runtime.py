@@ -312,6 +312,34 @@ def test_auto_hessian_is_gauss_newton_in_a_hot_solves_first_iterations(
         assert hot["exact"] > 0
 
 
+def test_a_hot_solve_keeps_the_linearizations_nothing_changed(sqp_program: Path) -> None:
+    """A stage's derivatives are evaluated again only where its point or a parameter it
+    reads changed; what the solves reach is the optimum all the same (CasADi's)."""
+    result = subprocess.run([str(sqp_program), "kept"], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 0 and "runtime error" not in result.stderr, result.stderr
+    lines = {}
+    for line in result.stdout.splitlines():
+        words = line.split()
+        lines[words[0]] = {words[i]: float(words[i + 1]) for i in range(1, len(words), 2)}
+    stages = 21
+    for name in lines:
+        assert lines[name]["status"] == 0, (name, lines[name])
+    cold, same, unread, read, moved = (lines[n] for n in ("cold", "same", "unread", "read",
+                                                           "moved"))
+    # (within a solve too, a stage whose step was zero keeps its own: x_0 and a u at its
+    # bound, so at most one evaluation per stage and linearization)
+    assert stages < cold["lin"] <= (cold["iterations"] + 1) * stages
+    assert same["iterations"] == 0 and same["lin"] == 0
+    assert unread["iterations"] == 0 and unread["lin"] == 0
+    assert read["iterations"] >= 1 and stages <= read["lin"] <= (read["iterations"] + 1) * stages
+    assert moved["iterations"] >= 1 and moved["lin"] <= 1 + moved["iterations"] * stages
+    assert cold["objective"] == pytest.approx(toy_optimum(), rel=1e-8)
+    assert same["objective"] == cold["objective"] == unread["objective"]
+    assert read["objective"] == pytest.approx(toy_optimum(xr=1.2), rel=1e-8)
+    assert moved["objective"] == pytest.approx(toy_optimum(xr=1.2, x0=0.1), rel=1e-8)
+
+
 @pytest.mark.parametrize("scenario, status", [
     ("max_iter_0", 1), ("max_iter_1", 1), ("max_time", 6), ("nan", 2), ("line_search", 5),
     ("infeasible", 4), ("runaway", 4),

@@ -227,6 +227,20 @@ def _patterns(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
             "nonzeros": room}
 
 
+def _reads(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
+    """For every jac function, the entries of ps (its input 2) that its outputs depend on:
+    a hot solve compares those alone (a stage's ps stacks every parameter, x_current too)."""
+    index: list[int] = []
+    rows = []
+    for f in distinct["jac"]:
+        read = sorted({int(c) for o in range(f.n_out()) for c in f.jac_sparsity(o, 2)
+                       .get_triplet()[1]})
+        rows.append(f"{{ {len(index)}, {len(read)} }}")
+        index += read
+    return {"jac_reads": ",\n  ".join(rows), "reads_index": c_ints(index),
+            "reads_size": max(1, len(index))}
+
+
 def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     ocp, N = nlp.stages, nlp.N
     mode = hessian_mode(nlp)  # once: it differentiates every objective term
@@ -293,7 +307,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "options": {k: c_option(v) for k, v in options.items()},
         "hessian_mode": HESSIAN_MODES[mode],
         "max_iter": int(options["max_iter"]),
-        **_patterns(distinct),
+        **_patterns(distinct), **_reads(distinct),
         "c_sources": [code.source], "runtime_files": list(RUNTIME),
         "solver_manifest": {"name": "impactc_sqp", "options": options,
                             "hessian": mode},

@@ -171,7 +171,12 @@ typedef struct {
  *   hessian_gn(...)                                the same, Gauss-Newton (the objective's
  *                                                  own Hessian alone), or NULL: for
  *                                                  options.hessian 2
- *   now()                                          seconds of a monotonic clock; NULL: none */
+ *   now()                                          seconds of a monotonic clock; NULL: none
+ *   reads(ctx, k, &entries)                        how many entries of ps stage k's
+ *                                                  linearization reads, and which; NULL:
+ *                                                  all (a hot solve keeps a stage's
+ *                                                  linearization where these, x and u are
+ *                                                  unchanged) */
 typedef struct {
   void* ctx;
   void (*parameters)(void* ctx, int k, const ic_real* p, ic_real* ps);
@@ -186,6 +191,7 @@ typedef struct {
   int (*hessian_gn)(void* ctx, int k, const ic_real* x, const ic_real* u, const ic_real* ps,
                     const ic_real* lam, const ic_real* mu_g, ic_real sigma, ic_qp_stage* qs);
   ic_real (*now)(void);
+  int (*reads)(void* ctx, int k, const int** entries);
 } ic_ocp;
 
 #define IC_FILTER_SIZE 32
@@ -209,10 +215,15 @@ enum {
   X(dx0, nx) X(du0, nu) X(lam0, nx) X(mu0, (nx) + (nu) + (ng))  /* a kept step */ \
   X(x_ref, nx) X(u_ref, nu) X(lam_ref, nn) X(mu_ref, (nx) + (nu) + (ng)) \
   X(dx_ref, nx) X(du_ref, nu) X(lam_qp_ref, nx) X(mu_qp_ref, (nx) + (nu) + (ng)) \
-  X(x_unit, nx) X(u_unit, nu)            /* the physical size of one unit of each entry */
+  X(x_unit, nx) X(u_unit, nu)            /* the physical size of one unit of each entry */ \
+  X(x_lin, nx) X(u_lin, nu) X(ps_lin, nps)  /* where the stage was last linearized */
 
 typedef struct {
   ic_real l, l_try;               /* the cost at the iterate, at the trial */
+  /* the derivatives in the QP stage (and F, l, g) are those at x_lin, u_lin, ps_lin, with
+   * the cost scaled by the SQP's linearized_scale: a hot solve starts where the last one
+   * ended, and its stages whose point and parameters did not change keep them */
+  int linearized;
 #define IC_SQP_STAGE_POINTER(name, size) ic_real* name;
   IC_SQP_STAGE_ARRAYS(IC_SQP_STAGE_POINTER, 0, 0, 0, 0, 0)
 #undef IC_SQP_STAGE_POINTER
@@ -241,7 +252,7 @@ typedef struct {
 } ic_sqp_stats;
 
 typedef struct {
-  int N;
+  int N, nps;              /* stages, and the size of each stage's parameters */
   ic_ocp ocp;
   ic_sqp_stage* stages;
   ic_qp qp;
@@ -249,6 +260,7 @@ typedef struct {
   ic_sqp_stats stats;
   ic_real multiplier_max, reg_last, last_alpha;  /* the largest multiplier of this solve */
   ic_real objective_scale;  /* the cost is multiplied by it (its gradient's size at the start) */
+  ic_real linearized_scale; /* the scale of the cost in the stages' kept linearizations */
   int have_good, warm_qp, last_qp_status;
   int hot;                 /* this solve started from the last one's solution (warm_qp) */
   int (*print)(const char* format, ...);  /* where print_level sends its lines (or NULL) */

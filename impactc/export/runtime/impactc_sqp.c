@@ -62,7 +62,37 @@ IC_API int ic_sqp_load(ic_sqp* sqp, const ic_real* p) {
   return IC_SQP_SOLVED;
 }
 
-/* Linearize every stage at the iterate: values and first derivatives (the cost scaled) */
+IC_INLINE int ic_same(int n, const ic_real* a, const ic_real* b) {
+  int i;
+  for (i = 0; i < n; ++i) if (!(a[i] == b[i])) return 0;
+  return 1;
+}
+
+/* Is stage k's kept linearization that of its iterate, cost scale and the parameters it
+ * reads? (Exact equality: a deterministic function gives the same bits again.) */
+IC_STATIC int ic_sqp_kept_linearization(const ic_sqp* sqp, int k) {
+  const ic_sqp_stage* s = &sqp->stages[k];
+  const ic_qp_stage* q = &sqp->qp.stages[k];
+  const ic_ocp* o = &sqp->ocp;
+  const int* entries;
+  int i, n;
+  if (!s->linearized || sqp->linearized_scale != sqp->objective_scale ||
+      !ic_same(q->nx, s->x, s->x_lin) || !ic_same(q->nu, s->u, s->u_lin))
+    return 0;
+  if (!o->reads) return ic_same(sqp->nps, s->ps, s->ps_lin);
+  n = o->reads(o->ctx, k, &entries);
+  for (i = 0; i < n; ++i) if (!(s->ps[entries[i]] == s->ps_lin[entries[i]])) return 0;
+  return 1;
+}
+
+/* Every stage's linearization is stale (something else wrote the gradients) */
+IC_STATIC void ic_sqp_forget_linearizations(ic_sqp* sqp) {
+  int k;
+  for (k = 0; k <= sqp->N; ++k) sqp->stages[k].linearized = 0;
+}
+
+/* Linearize every stage at the iterate: values and first derivatives (the cost scaled); a
+ * stage linearized at this very point already keeps what it has */
 IC_STATIC int ic_sqp_linearize(ic_sqp* sqp) {
   int k, i;
   ic_real t0 = ic_sqp_now(sqp), sf = sqp->objective_scale;
@@ -70,11 +100,18 @@ IC_STATIC int ic_sqp_linearize(ic_sqp* sqp) {
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
+    if (ic_sqp_kept_linearization(sqp, k)) continue;
+    s->linearized = 0;
     if (o->linearize(o->ctx, k, s->x, s->u, s->ps, q, s->F, &s->l, s->g)) return IC_SQP_ERROR;
     s->l *= sf;
     for (i = 0; i < q->nu; ++i) q->r[i] *= sf;
     for (i = 0; i < q->nx; ++i) q->q[i] *= sf;
+    ic_copy(q->nx, s->x, s->x_lin);
+    ic_copy(q->nu, s->u, s->u_lin);
+    ic_copy(sqp->nps, s->ps, s->ps_lin);
+    s->linearized = 1;
   }
+  sqp->linearized_scale = sf;
   sqp->stats.time_derivatives += ic_sqp_now(sqp) - t0;
   return IC_SQP_SOLVED;
 }
@@ -838,6 +875,7 @@ IC_STATIC int ic_sqp_simulate_trial(ic_sqp* sqp, ic_real alpha) {
  * control within its bounds. */
 IC_STATIC int ic_sqp_restoration_qp(ic_sqp* sqp, ic_real zeta) {
   int k, i, status;
+  ic_sqp_forget_linearizations(sqp);  /* the proximity's gradients replace the cost's */
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
@@ -1055,7 +1093,7 @@ IC_STATIC void ic_sqp_scale_objective(ic_sqp* sqp) {
   }
   scale = largest > 100.0 && largest < IC_INF ? 100.0 / largest : 1.0;
   if (scale == 1.0) return;
-  sqp->objective_scale = scale;
+  sqp->objective_scale = sqp->linearized_scale = scale;
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
@@ -1199,12 +1237,14 @@ IC_API int ic_sqp_setup(ic_sqp* sqp, int N, const int* nx, const int* nu, const 
   sqp->options.rti = 0;
   sqp->options.hessian = 1;
   sqp->ocp.hessian_gn = 0;
+  sqp->ocp.reads = 0;
   sqp->options.shift = 0;
   sqp->options.print_level = 0;
   sqp->print = 0;
   sqp->have_good = sqp->warm_qp = sqp->hot = 0;
   sqp->reg_last = 0.0;
-  sqp->objective_scale = 1.0;
+  sqp->objective_scale = sqp->linearized_scale = 1.0;
+  sqp->nps = nps;
   if (ic_qp_setup(&sqp->qp, N, nx, nu, ng, qp_stages, lq_stages, a) != 0) return -1;
   for (k = 0; k <= N; ++k) {
     ic_sqp_stage* s = &stages[k];
@@ -1215,6 +1255,7 @@ IC_API int ic_sqp_setup(ic_sqp* sqp, int N, const int* nx, const int* nu, const 
     if (a->failed) return -1;
     for (i = 0; i < n; ++i) s->x_unit[i] = 1.0;
     for (i = 0; i < u; ++i) s->u_unit[i] = 1.0;
+    s->linearized = 0;
   }
   return 0;
 }

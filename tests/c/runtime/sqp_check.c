@@ -27,6 +27,7 @@ typedef struct {
   int evals;
   double clock, tick;  /* a clock that advances by tick at each reading */
   int exact_calls, gn_calls;  /* stage Hessians evaluated, exact and Gauss-Newton */
+  int lin_calls;              /* stage linearizations evaluated */
 } toy;
 
 static toy T;
@@ -36,9 +37,18 @@ static double toy_now(void) {
   return T.clock;
 }
 
+/* ps[0] shifts the reference; ps[1] is read by nothing */
 static void toy_parameters(void* ctx, int k, const double* p, double* ps) {
-  (void)ctx; (void)k; (void)p;
-  ps[0] = 0.0;
+  (void)ctx; (void)k;
+  ps[0] = p[0];
+  ps[1] = p[1];
+}
+
+static int toy_reads(void* ctx, int k, const int** entries) {
+  static const int read[1] = {0};
+  (void)ctx; (void)k;
+  *entries = read;
+  return 1;
 }
 
 static int toy_bounds(void* ctx, int k, const double* ps, double* lbx, double* ubx,
@@ -56,8 +66,8 @@ static int toy_bounds(void* ctx, int k, const double* ps, double* lbx, double* u
   return 0;
 }
 
-static double toy_cost(int k, const double* x, const double* u) {
-  double e = x[0] - T.xr;
+static double toy_cost(int k, const double* x, const double* u, const double* ps) {
+  double e = x[0] - T.xr - ps[0];
   return k < N ? 0.5 * e * e + 0.5 * T.r * u[0] * u[0] : 0.5 * T.wN * e * e;
 }
 
@@ -67,9 +77,9 @@ static double toy_row(const double* x) {
 
 static int toy_eval(void* ctx, int k, const double* x, const double* u, const double* ps,
                     double* F, double* l, double* g) {
-  (void)ctx; (void)ps;
+  (void)ctx;
   ++T.evals;
-  *l = toy_cost(k, x, u);
+  *l = toy_cost(k, x, u, ps);
   if (T.lie && k < N) *l += 1e3 * fabs(u[0]);
   if (k < N) F[0] = x[0] + T.h * (T.a * sin(x[0]) + u[0]);
   if (k == N && T.row) g[0] = toy_row(x);
@@ -79,9 +89,11 @@ static int toy_eval(void* ctx, int k, const double* x, const double* u, const do
 
 static int toy_linearize(void* ctx, int k, const double* x, const double* u, const double* ps,
                          ic_qp_stage* qs, double* F, double* l, double* g) {
+  double e = x[0] - T.xr - ps[0];
+  ++T.lin_calls;
   toy_eval(ctx, k, x, u, ps, F, l, g);
   if (T.lie && k < N) *l -= 1e3 * fabs(u[0]);  /* the derivatives know nothing of it */
-  qs->q[0] = k < N ? x[0] - T.xr : T.wN * (x[0] - T.xr);
+  qs->q[0] = k < N ? e : T.wN * e;
   if (k < N) {
     qs->r[0] = T.r * u[0];
     qs->A[0] = 1.0 + T.h * T.a * cos(x[0]);
@@ -122,7 +134,7 @@ static int toy_hessian_gn(void* ctx, int k, const double* x, const double* u, co
  * solution and its multipliers kept): which Hessians each evaluated, and the hot solve's
  * result (to be compared with an exact cold solve from x0_hot) */
 static void auto_scenario(ic_sqp* sqp, double x0_hot) {
-  double p[1] = {0.0};
+  double p[2] = {0.0, 0.0};
   int status;
   sqp->options.hessian = 2;
   sqp->ocp.hessian_gn = toy_hessian_gn;
@@ -134,6 +146,25 @@ static void auto_scenario(ic_sqp* sqp, double x0_hot) {
   status = ic_sqp_solve(sqp, p);
   printf("hot status %d iterations %d exact %d gn %d objective %.17g\n", status,
          sqp->stats.iterations, T.exact_calls, T.gn_calls, sqp->stats.objective);
+}
+
+/* A hot solve keeps the linearization of every stage whose point and read parameters did
+ * not change: linearizations evaluated by a cold solve, then by hot ones with nothing
+ * changed, an unread parameter changed, a read one changed, and x_0 moved */
+static void kept_scenario(ic_sqp* sqp) {
+  double p[2] = {0.0, 0.0};
+  const char* names[5] = {"cold", "same", "unread", "read", "moved"};
+  int i, status;
+  sqp->ocp.reads = toy_reads;
+  for (i = 0; i < 5; ++i) {
+    if (i == 2) p[1] = 5.0;
+    if (i == 3) p[0] = 0.2;
+    if (i == 4) T.x0 = 0.1;
+    T.lin_calls = 0;
+    status = ic_sqp_solve(sqp, p);
+    printf("%s status %d iterations %d lin %d objective %.17g\n", names[i], status,
+           sqp->stats.iterations, T.lin_calls, sqp->stats.objective);
+  }
 }
 
 static void defaults(void) {
@@ -158,7 +189,7 @@ int main(int argc, char** argv) {
   const char* scenario = argc > 1 ? argv[1] : "solve";
   ic_sqp sqp;
   ic_arena a;
-  double p[1] = {0.0};
+  double p[2] = {0.0, 0.0};
   int k, status;
   defaults();
   if (!strcmp(scenario, "infeasible")) T.row = 1, T.xN = 5.0, T.umax = 0.1;
@@ -178,7 +209,7 @@ int main(int argc, char** argv) {
   a.i = imemory;
   a.capi = (int)(sizeof(imemory) / sizeof(imemory[0]));
   a.nd = a.ni = a.failed = 0;
-  if (ic_sqp_setup(&sqp, N, nx, nu, ng, 1, s, q, l, &a) != 0) {
+  if (ic_sqp_setup(&sqp, N, nx, nu, ng, 2, s, q, l, &a) != 0) {
     printf("setup failed\n");
     return 1;
   }
@@ -203,6 +234,10 @@ int main(int argc, char** argv) {
     if (k < N) s[k].u[0] = 0.0;
   }
   ic_sqp_reset_multipliers(&sqp);
+  if (!strcmp(scenario, "kept")) {
+    kept_scenario(&sqp);
+    return 0;
+  }
   if (!strncmp(scenario, "auto_", 5)) {  /* auto_X: the hot solve from x0 = X */
     auto_scenario(&sqp, atof(scenario + 5));
     return 0;
