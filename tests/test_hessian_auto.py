@@ -53,5 +53,85 @@ def test_a_hot_real_time_iteration_is_gauss_newtons(builds) -> None:
         assert set(loop["status"]) <= {0, 7}  # 7: a real-time iteration's step
     u_auto, u_gn, u_exact = (np.array(loop["u"]) for loop in (auto, gn, exact))
     np.testing.assert_allclose(u_auto[0], u_exact[0], rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(u_auto, u_gn, rtol=1e-9, atol=1e-9)
-    assert np.abs(u_auto - u_exact).max() > 1e-6
+    # (the gauss_newton build's first, cold step was Gauss-Newton's too: what that left
+    # behind fades in the later steps, as the loops contract)
+    np.testing.assert_allclose(u_auto, u_gn, rtol=1e-8, atol=1e-8)
+    assert np.abs(u_auto - u_exact).max() > 1e3 * np.abs(u_auto - u_gn).max()
+
+
+PENDULUM_LIKE = """\
+impactc: 1
+name: swing
+model:
+  differential_states: [{name: x}]
+  controls: [{name: u}]
+  equations: {inline: {ode: {x: -2*sin(x) + u}}}
+parameters:
+  x0: {value: [0.5]}
+horizon: {T: 1.0}
+objective: {integral: 3*x**2 + u**2}
+constraints:
+  - {at: t0, expr: x == x0}
+method: {type: multiple_shooting, N: 4, integrator: rk4, steps: 2}
+solver: {name: impactc_sqp}
+"""
+
+
+def _rk4_nodes(x: float, u: float, h: float, steps: int) -> list[tuple[float, float]]:
+    """RK4 on x' = -2 sin(x) + u, written out: (state, weight) where the integrand is
+    evaluated."""
+    def f(y: float) -> float:
+        return -2 * np.sin(y) + u
+    nodes = []
+    for _ in range(steps):
+        k1 = f(x)
+        k2 = f(x + h / 2 * k1)
+        k3 = f(x + h / 2 * k2)
+        k4 = f(x + h * k3)
+        nodes += [(x, h / 6), (x + h / 2 * k1, h / 3), (x + h / 2 * k2, h / 3),
+                  (x + h * k3, h / 6)]
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return nodes
+
+
+def test_the_gauss_newton_hessian_of_an_integral_drops_the_integrators_curvature(
+        tmp_path) -> None:
+    """J'HJ at RK4's nodes, J by central differences of RK4 written out, against the stage's
+    Gauss-Newton function; it differs from the cost's own Hessian (which has the curvature
+    of RK4's states) and is positive semidefinite."""
+    import casadi as ca
+    path = tmp_path / "swing.yaml"
+    path.write_text(PENDULUM_LIKE)
+    nlp = compile_nlp(path, Overrides())
+    c = nlp.stages.stage(1)
+    assert c.gauss_newton is not None and c.nx == 1
+    x, u, h, eps = 0.7, -0.4, 1.0 / 4 / 2, 1e-6
+    ps = nlp.stages.stage_parameters(1, nlp.p_default)
+    H = np.array(c.gauss_newton(x, u, ps)).reshape(2, 2)
+    expected = np.zeros((2, 2))
+    nodes = _rk4_nodes(x, u, h, 2)
+    for j, (_, weight) in enumerate(nodes):
+        dy_dx, dy_du = ((_rk4_nodes(x + dx, u + du, h, 2)[j][0] -
+                         _rk4_nodes(x - dx, u - du, h, 2)[j][0]) / (2 * eps)
+                        for dx, du in ((eps, 0.0), (0.0, eps)))
+        J = np.array([[dy_dx, dy_du], [0.0, 1.0]])
+        expected += weight * J.T @ np.diag([6.0, 2.0]) @ J
+    np.testing.assert_allclose(H, expected, rtol=1e-7)
+    assert np.all(np.linalg.eigvalsh(H) >= -1e-12)
+    xs, us = ca.SX.sym("x"), ca.SX.sym("u")
+    own = ca.Function("own", [xs, us], [ca.hessian(c.cost(xs, us, ps), ca.vertcat(xs, us))[0]])
+    assert np.max(np.abs(np.array(own(x, u)) - H)) > 1e-4
+
+
+def test_a_linear_models_gauss_newton_hessian_is_the_costs_own() -> None:
+    """The motor's states are linear in x_k and u_k: no curvature to drop."""
+    import casadi as ca
+    nlp = nlp_of("motor", solver="impactc_sqp")
+    c = nlp.stages.stage(1)
+    ps = nlp.stages.stage_parameters(1, nlp.p_default)
+    v = ca.SX.sym("v", c.nx + c.nu)
+    own = ca.hessian(c.cost(v[:c.nx], v[c.nx:], ps), v)[0]
+    point = np.linspace(-1.0, 2.0, c.nx + c.nu)
+    np.testing.assert_allclose(np.array(c.gauss_newton(point[:c.nx], point[c.nx:], ps)),
+                               np.array(ca.Function("own", [v], [own])(point)), rtol=1e-12,
+                               atol=1e-12)

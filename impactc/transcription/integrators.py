@@ -36,26 +36,43 @@ def explicit_points(stage: Stage, N: int, steps: int, scheme: str) -> ca.Functio
                        ["x0", "u", "z0", "ps", "t0", "T"], ["X", "Z", "t"])
 
 
-def _explicit_steps(stage: Stage, N: int, steps: int, scheme: str,
-                    inputs: list[Any]) -> tuple[Any, Any, list[Any]]:
-    """(x at the interval's end, the quadrature, the states between the steps)."""
+def explicit_nodes(stage: Stage, N: int, steps: int, scheme: str) -> ca.Function:
+    """Where the quadrature evaluates the integrand, and its weights: (x0, u, z0, ps, t0, T)
+    -> (Y, t, w), one column per evaluation, so that qf = sum_j w_j quad(Y_j, u, t_j): what a
+    Gauss-Newton Hessian of the integral needs (the curvature of Y_j(x0, u) dropped)."""
+    inputs = stage.fresh_inputs()
+    nodes: list[tuple[Any, Any, Any]] = []
+    _explicit_steps(stage, N, steps, scheme, inputs, nodes)
+    return ca.Function("nodes", inputs, [ca.horzcat(*(y for y, _, _ in nodes)),
+                                         ca.horzcat(*(t for _, t, _ in nodes)),
+                                         ca.horzcat(*(w for _, _, w in nodes))],
+                       ["x0", "u", "z0", "ps", "t0", "T"], ["Y", "t", "w"])
+
+
+def _explicit_steps(stage: Stage, N: int, steps: int, scheme: str, inputs: list[Any],
+                    nodes: list[tuple[Any, Any, Any]] | None = None
+                    ) -> tuple[Any, Any, list[Any]]:
+    """(x at the interval's end, the quadrature, the states between the steps); the
+    integrand's evaluations (state, time, weight) appended to ``nodes``."""
     x0, u, z0, ps, t0, T = inputs
     rhs = stage.rhs  # (x, u, z, ps, t, T) -> (ode, alg, quad)
     h = T / N / steps
+    seen = [] if nodes is None else nodes
 
-    def f(x: Any, t: Any) -> tuple[Any, Any]:
+    def f(x: Any, t: Any, weight: Any) -> tuple[Any, Any]:
         ode, _, quad = rhs(x, u, z0, ps, t, T)
+        seen.append((x, t, weight))
         return ode, quad
 
     x, q, t, inner = x0, 0, t0, []
     for _ in range(steps):
         if scheme == "euler":
-            dx, dq = f(x, t)
+            dx, dq = f(x, t, h)
         else:
-            k1, q1 = f(x, t)
-            k2, q2 = f(x + h / 2 * k1, t + h / 2)
-            k3, q3 = f(x + h / 2 * k2, t + h / 2)
-            k4, q4 = f(x + h * k3, t + h)
+            k1, q1 = f(x, t, h / 6)
+            k2, q2 = f(x + h / 2 * k1, t + h / 2, h / 3)
+            k3, q3 = f(x + h / 2 * k2, t + h / 2, h / 3)
+            k4, q4 = f(x + h * k3, t + h, h / 6)
             dx, dq = (k1 + 2 * k2 + 2 * k3 + k4) / 6, (q1 + 2 * q2 + 2 * q3 + q4) / 6
         x, q, t = x + h * dx, q + h * dq, t + h
         inner.append(x)

@@ -28,6 +28,8 @@ class Interval:
     # (x, u, z, local, params, t0, T) -> (X, Z, t), one column per point, and how many
     points: Callable[..., tuple[Any, Any, Any]] | None = None
     n_points: int = 0
+    # an explicit integrator's quadrature nodes (integrators.explicit_nodes), or None
+    nodes: ca.Function | None = None
 
 
 def shooting_interval(stage: Stage, method: Method) -> Interval:
@@ -49,7 +51,11 @@ def shooting_interval(stage: Stage, method: Method) -> Interval:
     def points(x: Any, u: Any, z: Any, local: dict, params: Any, t0: Any, T: Any):
         X, Z, times = inner(x, u, z, params, t0, T)
         return X[:, inside], Z[:, inside] if Z.shape[1] else Z, times[:, inside]
-    return Interval((), step, integrator, symbolic, points if inner else None, len(inside))
+    explicit = method.integrator not in ("collocation", "discrete")
+    nodes = integrators.explicit_nodes(stage, method.N, method.steps, method.integrator) \
+        if explicit else None
+    return Interval((), step, integrator, symbolic, points if inner else None, len(inside),
+                    nodes)
 
 
 def _inside(method: Method, count: int) -> list[int]:

@@ -109,13 +109,16 @@ class ClassBuilder:
         t = ps[-1] * T
         point = GridPoint(xk, uk, zk, params, t, T, upk)
         x_next = None
+        integral_gn = None  # the integral's Gauss-Newton Hessian in (x, u), if it has one
         if not place.last:
             local = {kind: get(kind) for kind, _ in self.interval.blocks}
             x_end, quad, residual = self.interval.step(xk, uk, zk, local, params, t, T)
             x_next = ca.vertcat(x_end, *([uk] if carries_u else []),
                                 *([T] if free else [])) / _column(x_scale)
             if any(term.kind == "integral" for term in p.objective):
-                cost = cost + quad
+                integral_gn = self._integral_gauss_newton(ca.vertcat(x, u), xk, uk, zk,
+                                                          params, t, T)
+                cost_of_integral, cost = quad, cost + quad
             rows.add(residual, ca.DM.zeros(residual.shape[0]),
                      ca.DM.zeros(residual.shape[0]), True, "collocation")
         here = {"x": "x", "u": "u", "z": "z"}
@@ -147,6 +150,12 @@ class ClassBuilder:
         lg = ca.vertcat(ca.DM(0, 1), *rows.lower)
         ug = ca.vertcat(ca.DM(0, 1), *rows.upper)
         inputs, labels = [x, u, ps], ["x", "u", "ps"]
+        gauss_newton = None
+        if integral_gn is not None:
+            v = ca.vertcat(x, u)
+            others = ca.hessian(cost - cost_of_integral, v)[0] if v.shape[0] else sym(0, 0)
+            gauss_newton = ca.Function(f"{name}_gauss_newton", inputs, [others + integral_gn],
+                                       labels, ["H"])
         return StageClass(
             name=name, x_blocks=x_blocks, u_blocks=u_blocks, nx=nx, nu=nu,
             nx_next=0 if x_next is None else int(x_next.shape[0]), ng=int(g.shape[0]),
@@ -158,7 +167,29 @@ class ClassBuilder:
             bounds=ca.Function(f"{name}_bounds", [ps], [*bounds.vectors(), lg, ug], ["ps"],
                                ["lbx", "ubx", "lbu", "ubu", "lg", "ug"]),
             row_labels=tuple(rows.labels), slacks=tuple(slacks),
-            x_scale=tuple(x_scale.tolist()), u_scale=tuple(u_scale.tolist()))
+            x_scale=tuple(x_scale.tolist()), u_scale=tuple(u_scale.tolist()),
+            gauss_newton=gauss_newton)
+
+    def _integral_gauss_newton(self, v: Any, xk: Any, uk: Any, zk: Any, params: Any, t: Any,
+                               T: Any) -> Any:
+        """sum_j w_j J_j' H_j J_j over the integrator's quadrature nodes: J_j the Jacobian of
+        (Y_j, u) in the stage's variables v, H_j the integrand's Hessian in (y, u) at the
+        node; None where the interval has no explicit nodes (collocation: its nodes are
+        variables, and the cost's own Hessian is already this)."""
+        if self.interval.nodes is None or not v.shape[0] or self.symbolic is not ca.SX:
+            return None
+        m = self.problem.model
+        y, w = self.symbolic.sym("y", m.nx), self.symbolic.sym("w", m.nu)
+        tj, Tj = self.symbolic.sym("t"), self.symbolic.sym("T")
+        integrand = self.stage.rhs(y, w, zk, params, tj, Tj)[2]
+        H = ca.hessian(integrand, ca.vertcat(y, w))[0]
+        Y, times, weights = self.interval.nodes(xk, uk, zk, params, t, T)
+        total = 0
+        for j in range(Y.shape[1]):
+            J = ca.jacobian(ca.vertcat(Y[:, j], uk), v)
+            H_j = ca.substitute([H], [y, w, tj, Tj], [Y[:, j], uk, times[j], T])[0]
+            total += weights[j] * ca.mtimes([J.T, H_j, J])
+        return total
 
     def _scales(self, blocks: tuple[Block, ...]) -> np.ndarray:
         """Each entry's scale in a stage vector laid out in ``blocks``."""

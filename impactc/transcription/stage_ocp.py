@@ -69,6 +69,10 @@ class StageClass:
     # by it (1 where the problem gives none)
     x_scale: tuple[float, ...] = ()
     u_scale: tuple[float, ...] = ()
+    # (x, u, ps) -> the cost's Gauss-Newton Hessian in (x, u) where it differs from the
+    # cost's own Hessian: an integral term by an explicit integrator, whose states' curvature
+    # in (x_k, u_k) it drops (J' H J at the quadrature's nodes); None elsewhere
+    gauss_newton: ca.Function | None = None
 
     def block(self, kind: str) -> Block | None:
         for b in self.x_blocks + self.u_blocks:

@@ -132,14 +132,24 @@ def class_functions(c: StageClass, mode: str = "exact") -> dict[str, ca.Function
     v = ca.vertcat(x, u)
     nx = c.nx
 
+    def blocks(H: Any) -> ca.Function:
+        return ca.Function("hessian", [x, u, ps, lam, mu, sigma],
+                           [H[:nx, :nx], H[nx:, :nx], H[nx:, nx:]],
+                           ["x", "u", "ps", "lam", "mu", "sigma"], ["Hxx", "Hux", "Huu"], CSE)
+
     def hessian(exact: bool) -> ca.Function:
         # Gauss-Newton drops the constraints' curvature: for an objective that is a sum of
         # squares of x and u the objective's own Hessian is then J'J, positive semidefinite
         lagrangian = sigma * cost + (ca.dot(lam, F) + ca.dot(mu, g) if exact else 0)
-        H = ca.hessian(lagrangian, v)[0] if v.shape[0] else sym(0, 0)
-        return ca.Function("hessian", [x, u, ps, lam, mu, sigma],
-                           [H[:nx, :nx], H[nx:, :nx], H[nx:, nx:]],
-                           ["x", "u", "ps", "lam", "mu", "sigma"], ["Hxx", "Hux", "Huu"], CSE)
+        own = blocks(ca.hessian(lagrangian, v)[0] if v.shape[0] else sym(0, 0))
+        if exact or c.gauss_newton is None:
+            return own
+        # an integral's: J'HJ at the integrator's nodes drops its states' curvature too, and
+        # is the cheaper where the states are few (the cart pendulum's 1,789 instructions
+        # against 4,472); with many (the chain's 15) its products cost more (47,637 against
+        # 31,568) than the cost's own Hessian through the integrator: the fewer wins
+        nodes = blocks(sigma * c.gauss_newton(x, u, ps))
+        return nodes if nodes.n_instructions() < own.n_instructions() else own
 
     jac = [F, ca.jacobian(F, x), ca.jacobian(F, u), cost, ca.gradient(cost, x),
            ca.gradient(cost, u), g, ca.jacobian(g, x), ca.jacobian(g, u)]
