@@ -716,7 +716,11 @@ IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
   qp->N = N;
   qp->stages = stages;
   qp->max_iter = 50;
-  qp->max_active_set = 6;
+  /* a warm start's active-set iterations before the interior point: in the cart pendulum's
+   * transient its QPs take 7 to 10 (each one factorization), where the interior point's
+   * fallback takes 14 and a polish; 6 sent most of them there (2.14 QP iterations a step in
+   * its 300-step loop at N 40, 1.86 with 10) */
+  qp->max_active_set = 10;
   qp->tol = IC_QP_TOL_DEFAULT;
   qp->any_soft = 0;
   if (ic_lq_setup(&qp->lq, N, nx, nu, ne_max, lq_stages, a) != 0) return -1;
