@@ -17,10 +17,10 @@ from impactc.solve.solver import Solver
 
 from conftest import ROOT, run_cli
 
-PEERS = ROOT / "tests" / "data" / "peers"
+TREES = ROOT / "tests" / "data" / "trees"  # (not peers: impactc_sqp takes no tree)
 
 # do-mpc 5.1.2 (CasADi 3.8.2, ipopt tol 1e-12, bound_relax_factor 0) on its CSTR example with
-# n_robust = 1, the first step from x0 with u_prev = 0: tests/data/peers/cstr_robust_do_mpc.py
+# n_robust = 1, the first step from x0 with u_prev = 0: tests/data/trees/cstr_robust_do_mpc.py
 DO_MPC = {"objective": 0.016509994667765152, "u0": [10.209801367005362, -85.02431369384406],
           "C_b_N": [0.5998474283532392, 0.5998728786553958, 0.5998082637940273,
                     0.5999162086373463, 0.5999244757861559, 0.5999039686345453,
@@ -30,7 +30,7 @@ DO_MPC = {"objective": 0.016509994667765152, "u0": [10.209801367005362, -85.0243
 def test_the_cstr_tree_reaches_do_mpcs_optimum() -> None:
     """Objective, first control and each scenario's final C_b. Q_dot's penalty is tiny (a
     move of 1 kW costs 2.5e-10), so it is compared in do-mpc's scaled units."""
-    nlp = compile_nlp(PEERS / "cstr_robust.yaml", Overrides(
+    nlp = compile_nlp(TREES / "cstr_robust.yaml", Overrides(
         parameters={"u_prev": [0.0, 0.0]}, solver_options={"ipopt": {"tol": 1e-13}}))
     result = Solver(nlp).solve()
     assert result.success, result.status
@@ -110,6 +110,17 @@ def test_a_tree_is_the_tree_written_directly(tmp_path: Path, robust: int) -> Non
     assert result.objective == pytest.approx(expected, rel=1e-9)
     assert result.U[0, 0] == pytest.approx(u0, rel=1e-7)
     assert abs(direct_tree(1, values=(0.5, 0.5))[0] - expected) > 1e-3  # the values matter
+
+
+def test_a_single_shooting_tree_reports_its_first_scenarios_states(tmp_path: Path) -> None:
+    """Single shooting integrates the states from the controls: the reported ones are the
+    first scenario's (a = 0.5), not the parameter's own value's (a = 1)."""
+    expected, u0 = direct_tree(1)
+    nlp = compile_nlp(toy(tmp_path), Overrides(method="single_shooting"))
+    result = Solver(nlp).solve()
+    assert result.success
+    assert result.objective == pytest.approx(expected, rel=1e-9)
+    assert result.X[0, 1] == pytest.approx(1.0 - 0.5 * u0, rel=1e-9)
 
 
 def test_a_tree_shares_only_what_its_nodes_share(tmp_path: Path) -> None:

@@ -39,12 +39,12 @@ def scenario_tree(nlp: Nlp) -> Nlp:
     parts = [w[s * nw: (s + 1) * nw] for s in range(S)]
     one = ca.Function("scenario", [nlp.w, nlp.p], [nlp.f, nlp.g])
     bounds = ca.Function("bounds", [nlp.p], [nlp.lbg, nlp.ubg, nlp.lbw, nlp.ubw])
-    evaluated = [(*one(parts[s], p_s), *bounds(p_s)) for s, p_s in
-                 enumerate(_scenario_parameters(nlp, path) for path in scenarios)]
+    values = [_scenario_parameters(nlp, path) for path in scenarios]
+    evaluated = [(*one(parts[s], p_s), *bounds(p_s)) for s, p_s in enumerate(values)]
     shared = _non_anticipativity(nlp, scenarios, parts)
     zeros = ca.DM.zeros(shared.shape[0])
     trajectories = ca.Function("trajectories", [nlp.w, nlp.p], [nlp.X, nlp.U, nlp.Z, nlp.T])
-    X, U, Z, T = trajectories(parts[0], nlp.p)
+    X, U, Z, T = trajectories(parts[0], values[0])  # (single shooting integrates X by them)
     return replace(
         nlp, w=w, f=sum((e[0] for e in evaluated), ca.MX(0)) / S,
         g=ca.vertcat(*(e[1] for e in evaluated), shared),
