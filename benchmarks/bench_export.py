@@ -282,25 +282,33 @@ def scaling(rows: list[Row]) -> list[str]:
 CLOSING = [
     "What would close the missed targets, from the profile below and this round's trials:",
     "",
-    "- the chain: with `hessian: auto` its hot steps skip the exact Hessian, but the "
-    "Gauss-Newton Hessian of its integrated cost still differentiates RK4 twice (a quarter "
-    "of the step) and the register-blocked products run at about 3 instructions per "
-    "multiply-add (GCC 12 at -O2 keeps the 4 x 4 block's sums in scalar registers, no SIMD); "
-    "a Gauss-Newton Hessian as J'WJ from the quadrature nodes' Jacobians computed in the "
-    "runtime (not symbolically: that was tried, 259 M instructions against 194 M), a "
-    "square-root Riccati (Cholesky of P: half the flops of A'PA) and partial condensing are "
-    "what is left;",
+    "- the chain: J'HJ at RK4's nodes (the Gauss-Newton Hessian that drops the states' "
+    "curvature, which took the cart pendulum's from 4,472 instructions to 1,789) costs it "
+    "47,637 against the cost's own Hessian's 31,568 (15 states: the products dominate), so "
+    "the chain keeps its own; its step is the Riccati factorization (29 % of the "
+    "instructions: the register-blocked products at about 3 instructions per multiply-add, "
+    "no faster at -O3 or -march=native) and that Hessian (27 %). Left: RK4's forward "
+    "sensitivities computed once and shared by the Jacobian and the Gauss-Newton products, "
+    "a square-root Riccati, partial condensing;",
     "- the motor (tiny stages): loops sized at run time around 2 x 2 blocks, the residual test "
     "and the QP's self-check; kernels specialized to the stage sizes at compile time would "
     "remove most of the first;",
-    "- the builds and the generated C: CasADi's symbolic Hessians of the RK4 step are most of "
-    "the cart pendulum's C and build time, and `auto` carries two of them; a Hessian by "
-    "forward-over-adjoint AD of one integrator step, called per stage, would shrink both;",
-    "- the worst RTI step: not profiled this round; a step whose QP leaves the warm active set "
-    "for the interior point (in the cart pendulum's transient) is where to look;",
+    "- the builds and the generated C: the API and runtime's translation unit takes 3.0 s at "
+    "-O2 alone, CasADi's generated file 2.1 s at -O1 beside it (make -j2), Python's imports "
+    "1 s; the exact Hessian of the RK4 step is most of the generated C. A Hessian by "
+    "forward-over-adjoint AD of one RK4 step called per stage (an MX integrator of calls to "
+    "the model), and the runtime compiled once per machine, are what is left;",
+    "- the worst RTI step: profiled: in the cart pendulum's transient every QP takes 7 to 10 "
+    "active-set iterations and one takes more, falls back to the interior point (14 "
+    "iterations and a polish) and costs 24 factorizations against the median step's one or "
+    "two. 10 active-set iterations instead of 6 took the loop from 1.66 QP iterations a step "
+    "to 1.21, but not the worst; an active set that, made inconsistent by all its violated "
+    "entries joining at once, goes back and takes the most violated one alone was tried: no "
+    "change to the worst step. A factorization updated per active-set change (not redone) or "
+    "a warm-started interior point is what is left;",
     "- the cart pendulum at N 200: the cost per QP iteration is linear (see above), but in the "
-    "transient a hot solve's Gauss-Newton iteration adds SQP iterations (2.54 a step against "
-    "the exact Hessian's 2.04) and the QP iterations per step grow (18 at N 200).",
+    "transient a hot solve's Gauss-Newton iteration adds SQP iterations and the QP iterations "
+    "per step grow.",
 ]
 
 
