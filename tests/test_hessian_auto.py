@@ -107,7 +107,7 @@ def test_the_gauss_newton_hessian_of_an_integral_drops_the_integrators_curvature
     assert c.gauss_newton is not None and c.nx == 1
     x, u, h, eps = 0.7, -0.4, 1.0 / 4 / 2, 1e-6
     ps = nlp.stages.stage_parameters(1, nlp.p_default)
-    H = np.array(c.gauss_newton(x, u, ps)).reshape(2, 2)
+    H = np.array(c.gauss_newton()(x, u, ps)).reshape(2, 2)
     expected = np.zeros((2, 2))
     nodes = _rk4_nodes(x, u, h, 2)
     for j, (_, weight) in enumerate(nodes):
@@ -132,6 +132,6 @@ def test_a_linear_models_gauss_newton_hessian_is_the_costs_own() -> None:
     v = ca.SX.sym("v", c.nx + c.nu)
     own = ca.hessian(c.cost(v[:c.nx], v[c.nx:], ps), v)[0]
     point = np.linspace(-1.0, 2.0, c.nx + c.nu)
-    np.testing.assert_allclose(np.array(c.gauss_newton(point[:c.nx], point[c.nx:], ps)),
+    np.testing.assert_allclose(np.array(c.gauss_newton()(point[:c.nx], point[c.nx:], ps)),
                                np.array(ca.Function("own", [v], [own])(point)), rtol=1e-12,
                                atol=1e-12)

@@ -3,6 +3,7 @@ expressions at the class's grid points."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -109,16 +110,15 @@ class ClassBuilder:
         t = ps[-1] * T
         point = GridPoint(xk, uk, zk, params, t, T, upk)
         x_next = None
-        integral_gn = None  # the integral's Gauss-Newton Hessian in (x, u), if it has one
+        integral = None  # (the integral's cost, where it is) if the objective has one
         if not place.last:
             local = {kind: get(kind) for kind, _ in self.interval.blocks}
             x_end, quad, residual = self.interval.step(xk, uk, zk, local, params, t, T)
             x_next = ca.vertcat(x_end, *([uk] if carries_u else []),
                                 *([T] if free else [])) / _column(x_scale)
             if any(term.kind == "integral" for term in p.objective):
-                integral_gn = self._integral_gauss_newton(ca.vertcat(x, u), xk, uk, zk,
-                                                          params, t, T)
-                cost_of_integral, cost = quad, cost + quad
+                integral = (quad, xk, uk, zk, params, t, T)
+                cost = cost + quad
             rows.add(residual, ca.DM.zeros(residual.shape[0]),
                      ca.DM.zeros(residual.shape[0]), True, "collocation")
         here = {"x": "x", "u": "u", "z": "z"}
@@ -151,11 +151,11 @@ class ClassBuilder:
         ug = ca.vertcat(ca.DM(0, 1), *rows.upper)
         inputs, labels = [x, u, ps], ["x", "u", "ps"]
         gauss_newton = None
-        if integral_gn is not None:
-            v = ca.vertcat(x, u)
-            others = ca.hessian(cost - cost_of_integral, v)[0] if v.shape[0] else sym(0, 0)
-            gauss_newton = ca.Function(f"{name}_gauss_newton", inputs, [others + integral_gn],
-                                       labels, ["H"])
+        if integral is not None and self.interval.nodes is not None and \
+                self.symbolic is ca.SX and nx + nu:
+            gauss_newton = functools.cache(lambda: ca.Function(
+                f"{name}_gauss_newton", inputs, [self._gauss_newton(x, u, cost, *integral)],
+                labels, ["H"]))
         return StageClass(
             name=name, x_blocks=x_blocks, u_blocks=u_blocks, nx=nx, nu=nu,
             nx_next=0 if x_next is None else int(x_next.shape[0]), ng=int(g.shape[0]),
@@ -170,14 +170,12 @@ class ClassBuilder:
             x_scale=tuple(x_scale.tolist()), u_scale=tuple(u_scale.tolist()),
             gauss_newton=gauss_newton)
 
-    def _integral_gauss_newton(self, v: Any, xk: Any, uk: Any, zk: Any, params: Any, t: Any,
-                               T: Any) -> Any:
-        """sum_j w_j J_j' H_j J_j over the integrator's quadrature nodes: J_j the Jacobian of
-        (Y_j, u) in the stage's variables v, H_j the integrand's Hessian in (y, u) at the
-        node; None where the interval has no explicit nodes (collocation: its nodes are
-        variables, and the cost's own Hessian is already this)."""
-        if self.interval.nodes is None or not v.shape[0] or self.symbolic is not ca.SX:
-            return None
+    def _gauss_newton(self, x: Any, u: Any, cost: Any, quad: Any, xk: Any, uk: Any, zk: Any,
+                      params: Any, t: Any, T: Any) -> Any:
+        """The cost's Hessian in v = (x, u) with the integral's replaced by sum_j w_j J_j'
+        H_j J_j over the integrator's quadrature nodes: J_j the Jacobian of (Y_j, u) in v,
+        H_j the integrand's Hessian in (y, u) at the node."""
+        v = ca.vertcat(x, u)
         m = self.problem.model
         y, w = self.symbolic.sym("y", m.nx), self.symbolic.sym("w", m.nu)
         tj, Tj = self.symbolic.sym("t"), self.symbolic.sym("T")
@@ -189,7 +187,7 @@ class ClassBuilder:
             J = ca.jacobian(ca.vertcat(Y[:, j], uk), v)
             H_j = ca.substitute([H], [y, w, tj, Tj], [Y[:, j], uk, times[j], T])[0]
             total += weights[j] * ca.mtimes([J.T, H_j, J])
-        return total
+        return ca.hessian(cost - quad, v)[0] + total
 
     def _scales(self, blocks: tuple[Block, ...]) -> np.ndarray:
         """Each entry's scale in a stage vector laid out in ``blocks``."""

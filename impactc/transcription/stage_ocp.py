@@ -21,6 +21,7 @@ A free end time T is a state with zero dynamics, free at k = 0.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -69,10 +70,11 @@ class StageClass:
     # by it (1 where the problem gives none)
     x_scale: tuple[float, ...] = ()
     u_scale: tuple[float, ...] = ()
-    # (x, u, ps) -> the cost's Gauss-Newton Hessian in (x, u) where it differs from the
-    # cost's own Hessian: an integral term by an explicit integrator, whose states' curvature
-    # in (x_k, u_k) it drops (J' H J at the quadrature's nodes); None elsewhere
-    gauss_newton: ca.Function | None = None
+    # what builds (x, u, ps) -> the cost's Gauss-Newton Hessian in (x, u) where it differs
+    # from the cost's own Hessian: an integral term by an explicit integrator, whose states'
+    # curvature in (x_k, u_k) it drops (J' H J at the quadrature's nodes); None elsewhere.
+    # Built on demand (impactc_sqp alone takes it; it doubles the chain's transcription)
+    gauss_newton: Callable[[], ca.Function] | None = None
 
     def block(self, kind: str) -> Block | None:
         for b in self.x_blocks + self.u_blocks:

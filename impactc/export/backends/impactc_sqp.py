@@ -148,7 +148,7 @@ def class_functions(c: StageClass, mode: str = "exact") -> dict[str, ca.Function
         # is the cheaper where the states are few (the cart pendulum's 1,789 instructions
         # against 4,472); with many (the chain's 15) its products cost more (47,637 against
         # 31,568) than the cost's own Hessian through the integrator: the fewer wins
-        nodes = blocks(sigma * c.gauss_newton(x, u, ps))
+        nodes = blocks(sigma * c.gauss_newton()(x, u, ps))
         return nodes if nodes.n_instructions() < own.n_instructions() else own
 
     jac = [F, ca.jacobian(F, x), ca.jacobian(F, u), cost, ca.gradient(cost, x),
