@@ -166,10 +166,25 @@ def class_functions(c: StageClass, mode: str = "exact") -> dict[str, ca.Function
     return out
 
 
+# an export asks twice, for the generated code and for the template's view: the last answer
+# is kept (with its stage form, so that the identity test cannot match a new one at the same
+# address), as building the classes' derivatives is most of an export's Python time
+_last_shared: list[tuple[StageOcp, str, Any]] = []
+
+
 def _shared(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
                                                list[dict[str, int]]]:
     """The distinct functions of every kind, and for each class which one it uses (hess_gn:
     which of the hess functions, -1 for none)."""
+    if _last_shared and _last_shared[0][0] is ocp and _last_shared[0][1] == mode:
+        return _last_shared[0][2]
+    result = _distinct(ocp, mode)
+    _last_shared[:] = [(ocp, mode, result)]
+    return result
+
+
+def _distinct(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
+                                                 list[dict[str, int]]]:
     distinct: dict[str, list[tuple[str, ca.Function]]] = {
         "eval": [], "jac": [], "hess": [], "bounds": []}
     uses = []
