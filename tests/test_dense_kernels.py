@@ -1,7 +1,8 @@
 """Stage: export, the runtime's dense kernels (the register-blocked products of the Riccati
 recursion, the four-column transposed product) against numpy, on every shape around the
 blocks' edges: sizes 0 to 9 (full blocks, edges of 1 to 3, both), the chain's 15 and 18, all
-four transpositions, alpha and beta, leading dimensions larger than the rows. Compiled
+four transpositions, alpha and beta, leading dimensions larger than the rows; the
+product A x, with zero entries of x (skipped) and a NaN in A (it must show). Compiled
 strictly, under ASan and UBSan."""
 
 from __future__ import annotations
@@ -89,3 +90,23 @@ def test_transposed_product_by_four_columns_equals_numpy(program: Path) -> None:
     got = run(program, "".join(text))
     for g, want in zip(got, wants, strict=True):
         np.testing.assert_allclose(g, want, rtol=1e-13, atol=1e-13)
+
+
+def test_product_equals_numpy(program: Path) -> None:
+    rng = np.random.default_rng(10)
+    text, wants = [], []
+    for m, n in itertools.product((0, 1, 4, 15), (0, 1, 3, 4, 5, 8, 9, 18)):
+        alpha, beta = float(rng.choice([1.0, -1.0])), float(rng.choice([0.0, 1.0, 0.5]))
+        A, x, y = rng.standard_normal((m, n)), rng.standard_normal(n), rng.standard_normal(m)
+        if n >= 8:
+            x[4:8] = 0.0  # zero entries, skipped
+        wants.append(alpha * A @ x + beta * y)
+        text.append(f"gemv_n {m} {n} {alpha!r} {beta!r}\n{numbers(A)}\n{numbers(x)}\n"
+                    f"{numbers(y)}\n")
+    A, x = rng.standard_normal((3, 5)), rng.standard_normal(5)
+    A[1, 2] = np.nan  # a NaN in a column that is used reaches y
+    text.append(f"gemv_n 3 5 1.0 0.0\n{numbers(A)}\n{numbers(x)}\n{numbers(np.zeros(3))}\n")
+    got = run(program, "".join(text))
+    for g, want in zip(got[:-1], wants, strict=True):
+        np.testing.assert_allclose(g, want, rtol=1e-13, atol=1e-13)
+    assert np.isnan(got[-1][1]) and np.isfinite(got[-1][[0, 2]]).all()

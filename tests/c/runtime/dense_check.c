@@ -5,6 +5,7 @@
  *   gemm ta tb m n k alpha beta, then A, B, C    C = alpha op(A) op(B) + beta C
  *   symmetric n k, then A (k x n), B (k x n)     C = A'B, its lower triangle mirrored
  *   gemv_t m n alpha beta, then A (m x n), x, y  y = alpha A'x + beta y
+ *   gemv_n m n alpha beta, then A (m x n), x, y  y = alpha A x + beta y
  * every matrix column-major with a leading dimension one more than its rows (so that a
  * kernel that ignores it fails). Output: each result's entries on a line. */
 #include <stdio.h>
@@ -65,6 +66,15 @@ int main(void) {
       for (i = 0; i < n; ++i) y[i] = read_number();
       ic_gemv_t(m, n, alpha, A, m + 1, x, beta, y);
       for (i = 0; i < n; ++i) printf("%.17g ", y[i]);
+      printf("\n");
+    } else if (strcmp(word, "gemv_n") == 0) {
+      int m = read_int(), n = read_int(), i;
+      double alpha = read_number(), beta = read_number();
+      read_matrix(A, m, n);
+      for (i = 0; i < n; ++i) x[i] = read_number();
+      for (i = 0; i < m; ++i) y[i] = read_number();
+      ic_gemv_n(m, n, alpha, A, m + 1, x, beta, y);
+      for (i = 0; i < m; ++i) printf("%.17g ", y[i]);
       printf("\n");
     } else {
       fprintf(stderr, "unknown operation %s\n", word);
