@@ -201,6 +201,32 @@ def random_qp(rng: np.random.Generator, N: int, nx: int, nu: int, ng: int, width
     return stages
 
 
+def braking_qp(N: int = 20, h: float = 0.1, speed: float = -3.0, force: float = 10.0,
+               wall: float = -0.5) -> list[QpStage]:
+    """A double integrator (position, velocity; a force within +-force) that starts at 0
+    heading for a wall at position `wall` with `speed`, its cost pulling it 1 beyond the wall:
+    the solution brakes at full force and then rests on the wall, so that an active set from
+    nothing joins force bounds and position bounds at once."""
+    A, B = np.array([[1.0, h], [0.0, 1.0]]), np.array([[h * h / 2], [h]])
+    stages = []
+    for k in range(N + 1):
+        u = 1 if k < N else 0
+        lb, ub = np.full(u + 2, -np.inf), np.full(u + 2, np.inf)
+        if u:
+            lb[0], ub[0] = -force, force
+        if k == 0:
+            lb[u:] = ub[u:] = [0.0, speed]
+        else:
+            lb[u] = wall
+        Q = np.diag([10.0, 0.1])
+        last = k == N
+        stages.append(QpStage(2, u, 0, 0.01 * np.eye(u), np.zeros((u, 2)), Q, np.zeros(u),
+                              -Q @ np.array([wall - 1.0, 0.0]), None if last else A,
+                              None if last else B, None if last else np.zeros(2), lb, ub,
+                              np.zeros((0, u)), np.zeros((0, 2))))
+    return stages
+
+
 def qp_input(stages: list[QpStage]) -> str:
     N = len(stages) - 1
     words = [N] + [s.nx for s in stages] + [s.nu for s in stages] + [s.ng for s in stages]
@@ -332,7 +358,7 @@ def parse_qp_output(text: str) -> dict[str, dict]:
         words = line.split()
         if words[0] == "solve":
             current = {"status": int(words[3]), "ipm": int(words[5]), "as": int(words[7]),
-                       "u": [], "x": [], "lam": [], "mu": []}
+                       "back": int(words[9]), "u": [], "x": [], "lam": [], "mu": []}
             solves[words[1]] = current
         else:
             current[words[0]].append(np.array([float(v) for v in words[1:]]))

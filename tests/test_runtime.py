@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from c_programs import compile_runtime_program
 from runtime_problems import (
+    braking_qp,
     dense_lq,
     dense_qp,
     lq_input,
@@ -195,6 +196,27 @@ def test_qp_equals_clarabel_and_piqp(qp_program: Path, case, seed: int) -> None:
             np.testing.assert_allclose(dyn, ref["dyn"], atol=1e-8 * scale + 2 * spread["dyn"])
             np.testing.assert_allclose(mu, ref["mu"], atol=1e-8 * scale + 2 * spread["mu"])
     assert solves["warm"]["ipm"] == 0 and solves["warm"]["as"] == 1  # one recursion, verified
+
+
+def test_an_inconsistent_update_is_taken_back_not_left_to_the_interior_point(
+        qp_program: Path) -> None:
+    """From an empty active set, the active set's updates join the braking force's bounds and
+    the wall's position bounds at once, more than the free forces can meet: the recursion
+    finds the set inconsistent, and the update is taken back (its force joins first) instead
+    of falling back to the interior point; the active set then reaches clarabel's and piqp's
+    optimum on its own."""
+    stages = braking_qp()
+    dense = dense_qp(stages)
+    refs = [solve_clarabel(dense), solve_piqp(dense)]
+    assert all(r["status"] == "Solved" for r in refs)
+    empty = run_qp(qp_program, stages)["empty"]
+    assert empty["status"] == 0
+    assert empty["back"] >= 1 and empty["ipm"] == 0, empty  # taken back, no interior point
+    z, dyn, mu = c_vectors(empty, stages)
+    assert qp_stationarity(dense, z, dyn, mu) < 1e-9
+    for ref in refs:
+        np.testing.assert_allclose(z, ref["x"], atol=1e-7 * (1 + np.abs(ref["x"]).max()))
+        np.testing.assert_allclose(mu, ref["mu"], atol=1e-7 * (1 + np.abs(ref["mu"]).max()))
 
 
 def test_qp_with_crossed_bounds_is_infeasible(qp_program: Path) -> None:

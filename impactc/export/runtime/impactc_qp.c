@@ -10,7 +10,12 @@
  *   - the active set: the entries of a guessed active set become equalities, one recursion
  *     solves the problem exactly, and the signs of the multipliers and the other entries'
  *     feasibility verify it (a primal-dual active-set update if not, a few times). From the last
- *     solution's active set, as in a warm closed loop, this is one or two recursions;
+ *     solution's active set, as in a warm closed loop, this is one or two recursions. An
+ *     update whose joins make the set inconsistent (the states' bounds that the free
+ *     controls cannot all meet: the cart pendulum's transient, where its position and force
+ *     bounds join at once) is taken back in part: first its controls' joins, then all of
+ *     them (what is left of a consistent set is consistent), instead of falling back to the
+ *     interior point;
  *   - a primal-dual interior-point method (Mehrotra's predictor-corrector: one factorization,
  *     two solves per iteration) when the active set is not known, whose solution is then
  *     polished by the active set it identifies.
@@ -207,6 +212,7 @@ IC_STATIC int ic_qp_check_active(ic_qp* qp, ic_real tol) {
     for (c = 0; c < s->nc; ++c) {
       int kind = s->kind[c];
       ic_real y, mu = s->mu[c], scale;
+      s->joined[c] = 0;
       if (!kind || kind & IC_IS_EQUAL) continue;
       if (s->active[c] == IC_AT_UPPER && mu < -tol) {
         s->active[c] = 0;
@@ -219,9 +225,11 @@ IC_STATIC int ic_qp_check_active(ic_qp* qp, ic_real tol) {
         scale = 1.0 + fabs(y);
         if (kind & IC_HAS_UPPER && y > s->ub[c] + tol * scale) {
           s->active[c] = IC_AT_UPPER;
+          s->joined[c] = 1;
           optimal = 0;
         } else if (kind & IC_HAS_LOWER && y < s->lb[c] - tol * scale) {
           s->active[c] = IC_AT_LOWER;
+          s->joined[c] = 1;
           optimal = 0;
         }
       }
@@ -259,11 +267,41 @@ IC_STATIC ic_real ic_qp_stationarity(ic_qp* qp) {
   return worst / scale;
 }
 
+/* Take back the last update's joins: the controls' (controls_only) or all. Returns how many. */
+IC_STATIC int ic_qp_take_back_joins(ic_qp* qp, int controls_only) {
+  int k, c, taken = 0;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    int end = controls_only ? s->nu : s->nc;
+    for (c = 0; c < end; ++c) {
+      if (!s->joined[c]) continue;
+      s->active[c] = s->joined[c] = 0;
+      ++taken;
+    }
+  }
+  return taken;
+}
+
 IC_STATIC int ic_qp_active_set(ic_qp* qp, int max_iter) {
-  int it, status = IC_QP_MAX_ITER;
+  int it, status = IC_QP_MAX_ITER, take_back = 0;
   for (it = 0; it < max_iter; ++it) {
     ++qp->active_set_iterations;
     status = ic_qp_solve_active(qp);
+    /* inconsistent after an update (the set before it was consistent): the same update
+     * without its controls' joins (the states' bounds keep them), else without any join */
+    if (status == IC_QP_INFEASIBLE && it > 0 && take_back < 2) {
+      int taken = take_back == 0 ? ic_qp_take_back_joins(qp, 1) : 0;
+      if (!taken) {
+        take_back = 1;
+        taken = ic_qp_take_back_joins(qp, 0);
+      }
+      if (taken) {
+        ++take_back;
+        ++qp->take_backs;
+        continue;
+      }
+    }
+    take_back = 0;
     if (status != IC_QP_SOLVED) return status;
     if (!(ic_qp_stationarity(qp) <= 1e3 * qp->tol)) return IC_QP_NOT_CONVEX;
     if (ic_qp_check_active(qp, qp->tol)) return IC_QP_SOLVED;
@@ -659,6 +697,7 @@ IC_STATIC void ic_qp_from_interior_point(ic_qp* qp) {
 IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
   int status, k;
   qp->iterations = qp->active_set_iterations = qp->used_ipm = qp->verified = 0;
+  qp->take_backs = 0;
   if ((status = ic_qp_classify(qp)) != IC_QP_SOLVED) return status;
   if (warm && !qp->any_soft) {
     status = ic_qp_active_set(qp, qp->max_active_set);
@@ -751,7 +790,7 @@ IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
     s->lq_q = lq_stages[k].q;
     s->lq_b = lq_stages[k].b;
     for (n = 0; n < nc; ++n) {
-      s->active[n] = 0;
+      s->active[n] = s->joined[n] = 0;
       s->soft[n] = 0.0;
     }
   }

@@ -142,6 +142,8 @@ typedef struct {
    * active-set solve points the recursion at the QP's data instead, no copy) */
   ic_real *lq_R, *lq_S, *lq_Q, *lq_r, *lq_q, *lq_b;
   int *kind, *active;
+  int *joined;                           /* 1: the entry joined the active set in its last
+                                          * update (taken back if that made it inconsistent) */
 } ic_qp_stage;
 
 typedef struct {
@@ -153,6 +155,7 @@ typedef struct {
   ic_real tol;
   /* statistics of the last solve */
   int iterations, active_set_iterations, used_ipm;
+  int take_backs;          /* active-set updates taken back as inconsistent (see ic_qp.c) */
   int verified;            /* the solution is the active set's, its factorization positive
                             * definite: the reduced Hessian's inertia is right */
   int any_soft;            /* some entry is soft (the elastic mode): no active set then */
@@ -308,7 +311,8 @@ typedef struct {
   Y2(ds, 1, nc_) Y2(dw, 1, nc_) Y2(res, 1, nc_) \
   X(soft, nc_) X(wrk, 2 * (nc_) + (nu_) + (nx_)) X(du, nu_) X(dx, nx_) X(dlam, nx_) \
   X(dnu, nc_) X(nu_eq, nc_)
-#define IC_QP_STAGE_INT_ARRAYS(X, nx_, nu_, ng_, nn_, nc_) X(kind, nc_) X(active, nc_)
+#define IC_QP_STAGE_INT_ARRAYS(X, nx_, nu_, ng_, nn_, nc_) X(kind, nc_) X(active, nc_) \
+  X(joined, nc_)
 #define IC_STAGE_SIZE(name, size) + IC_M1(size)
 #define IC_STAGE_SIZE2(name, side, size) + IC_M1(size)
 /* a stage with nx, nu, ng, the next stage's nx (nn), nps stage parameters, and L the most
