@@ -126,7 +126,11 @@ def measure(case: Case, scratch: Path) -> Row:
         for _ in range(REPEAT):  # a shared machine is noisy: the best of a few runs
             words = sh([str(exe), str(case.steps)], out).split()
             runs.append(dict(zip(words[::2], map(float, words[1::2]), strict=True)))
-        row.timing = min(runs, key=lambda r: r["median_us"])
+        # the worst step: the least of the runs' worst steps, as a preemption of one run by
+        # the machine's other work is not the solver's (a slow step of the solver's own is
+        # in every run)
+        row.timing = {**min(runs, key=lambda r: r["median_us"]),
+                      "max_us": min(r["max_us"] for r in runs)}
         row.static_bytes = int(row.timing.get("static_bytes", 0))
     except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as err:
         text = getattr(err, "stderr", "") or str(err)
@@ -379,7 +383,10 @@ def main() -> None:
              "`make bench` (benchmarks/bench_export.py); every number below is from one run.", "",
              "Each exported solver runs a warm-started closed loop through its C API (the plant "
              "is the model, the first, cold step left out), compiled with the folder's own "
-             f"Makefile; each time is the best median of {REPEAT} runs. qrqp is the export of "
+             f"Makefile; each median is the best of {REPEAT} runs, each worst step the least "
+             "of their worst steps (a preemption of one run by the machine's other work is not "
+             "the solver's; a slow step of the solver's own is in every run). qrqp is the "
+             "export of "
              "CasADi's sqpmethod with qrqp; impactc_sqp is impactc's own SQP (its default "
              "Hessian, `auto`; 'exact', 'GN': `--option hessian=exact`, `gauss_newton`; 'RTI': "
              "`--option rti=true`). C bytes: the solver's sources (API, "
