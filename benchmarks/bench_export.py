@@ -98,8 +98,9 @@ def timing_program(problem: str, out: Path, debug: bool = False) -> Path:
               f"-I{out}", f"-I{HERE}", "-o", str(exe), str(HERE / "closed_loop_timing.c")]
     if debug:
         # not inlined, so that every instruction is counted in the function it belongs to
+        generated = [str(p) for p in sorted(out.glob(f"{problem}_casadi*.c"))]
         sh(common[:2] + ["-g", "-fno-inline"] + common[2:] + [str(out / f"{problem}.c"),
-                                              str(out / f"{problem}_casadi.c"), "-lm"], out)
+                                                              *generated, "-lm"], out)
     else:
         sh(common + [str(out / f"lib{problem}.a"), "-lm"], out)
     return exe
@@ -286,30 +287,35 @@ def scaling(rows: list[Row]) -> list[str]:
 CLOSING = [
     "What would close the missed targets, from the profile below and this round's trials:",
     "",
-    "- the chain: J'HJ at RK4's nodes (the Gauss-Newton Hessian that drops the states' "
-    "curvature, which took the cart pendulum's from 4,472 instructions to 1,789) costs it "
-    "47,637 against the cost's own Hessian's 31,568 (15 states: the products dominate), so "
-    "the chain keeps its own; its step is the Riccati factorization (29 % of the "
-    "instructions: the register-blocked products at about 3 instructions per multiply-add, "
-    "no faster at -O3 or -march=native) and that Hessian (27 %). Left: RK4's forward "
-    "sensitivities computed once and shared by the Jacobian and the Gauss-Newton products, "
-    "a square-root Riccati, partial condensing;",
+    "- the chain: by the solver's own timers its derivatives are two thirds of a step (890 of "
+    "1,330 us in a loaded run; a typical step is one Gauss-Newton Hessian, the cost's own "
+    "through RK4's 8 nodes, 31,568 instructions a stage, and one Jacobian, 12,895), the QP a "
+    "quarter. Tried this round, no gain: dense kernels with 4 % fewer instructions (a "
+    "four-column A x, a dot-product A'B for short inner indices: the same time), J'HJ at the "
+    "grid point alone as the Gauss-Newton Hessian (nearly free, but 1.11 SQP iterations a "
+    "step against 0.78 and 5 failed steps of 300), other orders of the exact Hessian (jacobian "
+    "of the gradient, symmetric, lower triangle: 50,701 to 54,244 against 50,809). Left: the "
+    "Jacobian and the Gauss-Newton products in one function sharing RK4's sensitivities, a "
+    "square-root Riccati, partial condensing;",
     "- the motor (tiny stages): loops sized at run time around 2 x 2 blocks, the residual test "
     "and the QP's self-check; kernels specialized to the stage sizes at compile time would "
     "remove most of the first;",
     "- the builds and the generated C: the API and runtime's translation unit takes 3.0 s at "
-    "-O2 alone, CasADi's generated file 2.1 s at -O1 beside it (make -j2), Python's imports "
-    "1 s; the exact Hessian of the RK4 step is most of the generated C. A Hessian by "
-    "forward-over-adjoint AD of one RK4 step called per stage (an MX integrator of calls to "
-    "the model), and the runtime compiled once per machine, are what is left;",
-    "- the worst RTI step: profiled: in the cart pendulum's transient every QP takes 7 to 10 "
-    "active-set iterations and one takes more, falls back to the interior point (14 "
-    "iterations and a polish) and costs 24 factorizations against the median step's one or "
-    "two. 10 active-set iterations instead of 6 took the loop from 1.66 QP iterations a step "
-    "to 1.21, but not the worst; an active set that, made inconsistent by all its violated "
-    "entries joining at once, goes back and takes the most violated one alone was tried: no "
-    "change to the worst step. A factorization updated per active-set change (not redone) or "
-    "a warm-started interior point is what is left;",
+    "-O2 alone (register allocation and the loop passes over 140 kB of runtime, whatever the "
+    "flags), CasADi's generated file 2.1 s at -O1 beside it (make -j2), Python 1 s. This "
+    "round: the classes' derivatives built once per export (the chain's Python 8.2 s -> 4.1 "
+    "s) and large generated functions in two files compiled side by side (its compile 38 s "
+    "-> 25 s); its exact Hessian alone, one function of 50,809 instructions, takes 30 s at -O1 "
+    "(90 % register allocation; no GCC flag, nor CasADi's avoid_stack, changes that), so the "
+    "chain's build is that function's. An MX integrator of calls to the model made a larger "
+    "file (302 kB against 263 kB, slower to compile); the runtime compiled once per machine "
+    "is what is left for the cart pendulum;",
+    "- the worst RTI step: the cart pendulum's transient QPs where the force and position "
+    "bounds join at once were inconsistent and fell back to the interior point (17 and 18 QP "
+    "iterations); this round the active set takes such an update back, its controls' joins "
+    "first, and the worst warm step takes 10. Tried, no gain: the interior point warm-started "
+    "from the active set's point (12 iterations against 14), a crossover to the active set "
+    "before the interior point's tolerance (its set was wrong: more iterations);",
     "- the cart pendulum at N 200: the cost per QP iteration is linear (see above), but in the "
     "transient a hot solve's Gauss-Newton iteration adds SQP iterations and the QP iterations "
     "per step grow.",

@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 from c_programs import C_TESTS, STRICT, loop_program, parse_loop, program_for, sh
@@ -268,3 +269,44 @@ def test_smoke_run_judges_the_library_not_the_loop(tmp_path: Path) -> None:
                    str(tmp_path / "min_time"))
     assert once.returncode == 0, once.stderr
     assert "step  0: status 0" in once.stdout and "step  1:" not in once.stdout
+
+
+def test_large_generated_functions_go_to_two_files_compiled_side_by_side(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Above SPLIT_ABOVE instructions the generated functions go to two files (the chain's
+    compile in 30 s and 13 s side by side instead of 39 s in one): the motor made to split
+    builds with make and with cmake, every function in one file of the two, and solves in
+    the smoke run as its one-file build does."""
+    from impactc.export import codegen
+    x = ca.SX.sym("x")
+    functions = {"a": ca.Function("a", [x], [x * x]),
+                 "b": ca.Function("b", [x], [ca.sin(x) * ca.cos(x) * x]),
+                 "c": ca.Function("c", [x], [x + 1])}
+    assert codegen.parts(functions) == [["a", "b", "c"]]  # small: one file
+    halves = codegen.parts(functions, limit=0)
+    assert sorted(sum(halves, [])) == ["a", "b", "c"] and halves[0] == ["b"]  # largest alone
+    one = build(nlp_of("motor", solver="impactc_sqp"), tmp_path / "one", "motor.yaml")
+    monkeypatch.setattr(codegen, "SPLIT_ABOVE", 0)
+    two = build(nlp_of("motor", solver="impactc_sqp"), tmp_path / "two", "motor.yaml")
+    folder = two.directory
+    assert codegen.generated_stems("motor", folder) == ["motor_casadi", "motor_casadi_1"]
+    texts = [(folder / f"{stem}.c").read_text() for stem in ("motor_casadi", "motor_casadi_1")]
+    for role in ("eval_0", "jac_0", "hess_0", "bounds_0", "simulate"):
+        defined = [f"int motor_cg_{role}(const" in text for text in texts]
+        assert defined.count(True) == 1, role
+    assert "GENERATED_OBJECTS = motor_casadi.o motor_casadi_1.o" in \
+        (folder / "Makefile").read_text()
+    assert '#include "motor_casadi_1.h"' in (folder / "motor.c").read_text()
+    assert "motor_casadi_1.c" in (folder / "CMakeLists.txt").read_text()
+    assert "motor_casadi_1.o" in (folder / "manifest.json").read_text()
+    # the same numbers (the times differ)
+    assert _without_times(two.hello_world["c"]) == _without_times(one.hello_world["c"])
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed: the two files were built with make only")
+    sh(["cmake", "-S", ".", "-B", "cmake-build"], folder)
+    sh(["cmake", "--build", "cmake-build", "-j2"], folder)
+    assert "step  9: status 0" in sh(["./cmake-build/hello_world_motor"], folder)
+
+
+def _without_times(text: str) -> str:
+    return re.sub(r"\s+\d+\.\d+ us", "", text)

@@ -226,7 +226,7 @@ def test_a_collocation_problem_of_high_degree_exports_compact_c(tmp_path: Path) 
     from impactc.export.build import build
     nlp = peer("bioreactor", solver="impactc_sqp")
     folder = build(nlp, tmp_path / "bioreactor", "bioreactor.yaml", compile_and_run=False)
-    assert (folder.directory / "bioreactor_casadi.c").stat().st_size < 600_000
+    assert sum(p.stat().st_size for p in folder.directory.glob("bioreactor_casadi*.c")) < 600_000
 
 
 def test_the_exported_readme_and_header_list_every_status(tmp_path: Path) -> None:

@@ -20,6 +20,7 @@ import numpy as np
 from lxml import etree
 
 from impactc import __version__
+from impactc.export import codegen
 from impactc.transcription.nlp import Nlp
 
 # the FMI version each export target makes
@@ -249,8 +250,9 @@ def package(nlp: Nlp, directory: Path, version: int) -> Path:
     name = nlp.problem.name
     identifier = _identifier(name, version)
     wrapper = f"{name}_fmi{version}.c"
-    sources = [wrapper, f"{name}.c", f"{name}_casadi.c"]
-    headers = [f"{name}.h", f"{name}_casadi.h"] + \
+    generated = codegen.generated_stems(name, directory)
+    sources = [wrapper, f"{name}.c"] + [f"{stem}.c" for stem in generated]
+    headers = [f"{name}.h"] + [f"{stem}.h" for stem in generated] + \
         sorted(p.name for p in directory.glob("impactc_*.[ch]") if p.is_file())
     archive = directory / archive_name(name, version)
     with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as zf:

@@ -127,6 +127,7 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str, backend: Backend) -> d
         "qpsol": problem.solver.qpsol, "method": nlp.method.type,
         "integrator": nlp.method.integrator, "sample_time": problem.sample_time,
         "casadi_source": code.source, "casadi_header": code.header,
+        "casadi_parts": [source[:-2] for source in code.sources],  # the generated files' stems
         "exports": list(problem.export),
         "fmi_versions": fmi_versions(problem.export),
         "fmu": {**fmu_view(nlp), "stubs3": FMI3_STUBS, "stubs2": FMI2_STUBS}
