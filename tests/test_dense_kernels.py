@@ -78,35 +78,29 @@ def test_symmetric_product_is_symmetric_and_right(program: Path) -> None:
         np.testing.assert_allclose(M, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
 
 
-def test_transposed_product_by_four_columns_equals_numpy(program: Path) -> None:
+@pytest.mark.parametrize("op", ["gemv_t", "gemv_n"])
+def test_matrix_vector_products_equal_numpy(program: Path, op: str) -> None:
+    """A'x (four columns at a time) and A x (columns whose x is zero skipped)."""
     rng = np.random.default_rng(9)
     text, wants = [], []
     for m, n in itertools.product((0, 1, 4, 15), (0, 1, 3, 4, 5, 8, 9, 18)):
         alpha, beta = float(rng.choice([1.0, -1.0])), float(rng.choice([0.0, 1.0, 0.5]))
-        A, x, y = rng.standard_normal((m, n)), rng.standard_normal(m), rng.standard_normal(n)
-        wants.append(alpha * A.T @ x + beta * y)
-        text.append(f"gemv_t {m} {n} {alpha!r} {beta!r}\n{numbers(A)}\n{numbers(x)}\n"
+        A = rng.standard_normal((m, n))
+        x, y = (rng.standard_normal(m), rng.standard_normal(n)) if op == "gemv_t" else \
+            (rng.standard_normal(n), rng.standard_normal(m))
+        if op == "gemv_n" and n >= 8:
+            x[4:8] = 0.0  # zero entries, skipped
+        wants.append(alpha * (A.T if op == "gemv_t" else A) @ x + beta * y)
+        text.append(f"{op} {m} {n} {alpha!r} {beta!r}\n{numbers(A)}\n{numbers(x)}\n"
                     f"{numbers(y)}\n")
     got = run(program, "".join(text))
     for g, want in zip(got, wants, strict=True):
         np.testing.assert_allclose(g, want, rtol=1e-13, atol=1e-13)
 
 
-def test_product_equals_numpy(program: Path) -> None:
-    rng = np.random.default_rng(10)
-    text, wants = [], []
-    for m, n in itertools.product((0, 1, 4, 15), (0, 1, 3, 4, 5, 8, 9, 18)):
-        alpha, beta = float(rng.choice([1.0, -1.0])), float(rng.choice([0.0, 1.0, 0.5]))
-        A, x, y = rng.standard_normal((m, n)), rng.standard_normal(n), rng.standard_normal(m)
-        if n >= 8:
-            x[4:8] = 0.0  # zero entries, skipped
-        wants.append(alpha * A @ x + beta * y)
-        text.append(f"gemv_n {m} {n} {alpha!r} {beta!r}\n{numbers(A)}\n{numbers(x)}\n"
-                    f"{numbers(y)}\n")
-    A, x = rng.standard_normal((3, 5)), rng.standard_normal(5)
-    A[1, 2] = np.nan  # a NaN in a column that is used reaches y
-    text.append(f"gemv_n 3 5 1.0 0.0\n{numbers(A)}\n{numbers(x)}\n{numbers(np.zeros(3))}\n")
-    got = run(program, "".join(text))
-    for g, want in zip(got[:-1], wants, strict=True):
-        np.testing.assert_allclose(g, want, rtol=1e-13, atol=1e-13)
-    assert np.isnan(got[-1][1]) and np.isfinite(got[-1][[0, 2]]).all()
+def test_a_nan_in_a_used_column_reaches_the_product(program: Path) -> None:
+    A, x = np.random.default_rng(10).standard_normal((3, 5)), np.ones(5)
+    A[1, 2] = np.nan
+    (got,) = run(program, f"gemv_n 3 5 1.0 0.0\n{numbers(A)}\n{numbers(x)}\n"
+                          f"{numbers(np.zeros(3))}\n")
+    assert np.isnan(got[1]) and np.isfinite(got[[0, 2]]).all()

@@ -58,23 +58,16 @@ int main(void) {
       read_matrix(B, k, n);
       ic_gemm_tn_symmetric(n, k, A, k + 1, B, k + 1, C, n + 1);
       print_matrix(C, n, n);
-    } else if (strcmp(word, "gemv_t") == 0) {
-      int m = read_int(), n = read_int(), i;
+    } else if (strcmp(word, "gemv_t") == 0 || strcmp(word, "gemv_n") == 0) {
+      int m = read_int(), n = read_int(), i, transposed = word[5] == 't';
+      int n_in = transposed ? m : n, n_out = transposed ? n : m;
       double alpha = read_number(), beta = read_number();
       read_matrix(A, m, n);
-      for (i = 0; i < m; ++i) x[i] = read_number();
-      for (i = 0; i < n; ++i) y[i] = read_number();
-      ic_gemv_t(m, n, alpha, A, m + 1, x, beta, y);
-      for (i = 0; i < n; ++i) printf("%.17g ", y[i]);
-      printf("\n");
-    } else if (strcmp(word, "gemv_n") == 0) {
-      int m = read_int(), n = read_int(), i;
-      double alpha = read_number(), beta = read_number();
-      read_matrix(A, m, n);
-      for (i = 0; i < n; ++i) x[i] = read_number();
-      for (i = 0; i < m; ++i) y[i] = read_number();
-      ic_gemv_n(m, n, alpha, A, m + 1, x, beta, y);
-      for (i = 0; i < m; ++i) printf("%.17g ", y[i]);
+      for (i = 0; i < n_in; ++i) x[i] = read_number();
+      for (i = 0; i < n_out; ++i) y[i] = read_number();
+      if (transposed) ic_gemv_t(m, n, alpha, A, m + 1, x, beta, y);
+      else ic_gemv_n(m, n, alpha, A, m + 1, x, beta, y);
+      for (i = 0; i < n_out; ++i) printf("%.17g ", y[i]);
       printf("\n");
     } else {
       fprintf(stderr, "unknown operation %s\n", word);
