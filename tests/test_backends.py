@@ -38,7 +38,7 @@ def functions(nlp):
 def view(nlp, code):
     return {"nw": nlp.nw, "max_iter": 0, "w_start": ", ".join(repr(float(v)) for v in nlp.w0),
             "statuses": (("IMPACT_MAX_ITER", 1, "the toy never iterates"),),
-            "solver_doc": "a toy", "c_sources": [code.source], "runtime_files": [],
+            "solver_doc": "a toy", "runtime_files": [],
             "solver_manifest": {"name": "toy"}}
 
 

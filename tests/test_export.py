@@ -283,10 +283,10 @@ def test_large_generated_functions_go_to_two_files_compiled_side_by_side(
                  "b": ca.Function("b", [x], [ca.sin(x) * ca.cos(x) * x]),
                  "c": ca.Function("c", [x], [x + 1])}
     assert codegen.parts(functions) == [["a", "b", "c"]]  # small: one file
-    halves = codegen.parts(functions, limit=0)
-    assert sorted(sum(halves, [])) == ["a", "b", "c"] and halves[0] == ["b"]  # largest alone
     one = build(nlp_of("motor", solver="impactc_sqp"), tmp_path / "one", "motor.yaml")
     monkeypatch.setattr(codegen, "SPLIT_ABOVE", 0)
+    halves = codegen.parts(functions)
+    assert sorted(sum(halves, [])) == ["a", "b", "c"] and halves[0] == ["b"]  # largest alone
     two = build(nlp_of("motor", solver="impactc_sqp"), tmp_path / "two", "motor.yaml")
     folder = two.directory
     assert codegen.generated_stems("motor", folder) == ["motor_casadi", "motor_casadi_1"]

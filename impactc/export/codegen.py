@@ -25,14 +25,6 @@ class GeneratedCode:
     headers: tuple[str, ...]
     functions: dict[str, ca.Function]  # role -> Function (named <prefix>_cg_<role>)
 
-    @property
-    def source(self) -> str:
-        return self.sources[0]
-
-    @property
-    def header(self) -> str:
-        return self.headers[0]
-
     def work_sizes(self) -> dict[str, int]:
         """The largest work arrays any generated function needs."""
         return {kind: max(int(getattr(f, f"sz_{kind}")()) for f in self.functions.values())
@@ -77,11 +69,11 @@ def _instructions(function: ca.Function) -> int:
     return 0
 
 
-def parts(functions: dict[str, ca.Function], limit: int | None = None) -> list[list[str]]:
+def parts(functions: dict[str, ca.Function]) -> list[list[str]]:
     """The functions' roles in one part, or in two of about equal instructions where they
     have more than SPLIT_ABOVE in all (the largest first, each to the lighter part)."""
     weight = {role: _instructions(f) for role, f in functions.items()}
-    if sum(weight.values()) <= (SPLIT_ABOVE if limit is None else limit) or len(weight) < 2:
+    if sum(weight.values()) <= SPLIT_ABOVE or len(weight) < 2:
         return [list(functions)]
     groups: list[list[str]] = [[], []]
     loads = [0, 0]

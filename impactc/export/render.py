@@ -126,7 +126,6 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str, backend: Backend) -> d
         "x_current": problem.x_current, "x_current_default": _x_current_default(problem),
         "qpsol": problem.solver.qpsol, "method": nlp.method.type,
         "integrator": nlp.method.integrator, "sample_time": problem.sample_time,
-        "casadi_source": code.source, "casadi_header": code.header,
         "casadi_parts": [source[:-2] for source in code.sources],  # the generated files' stems
         "exports": list(problem.export),
         "fmi_versions": fmi_versions(problem.export),

@@ -333,7 +333,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "hessian_mode": HESSIAN_MODES[mode],
         "max_iter": int(options["max_iter"]),
         **_patterns(distinct), **_reads(distinct),
-        "c_sources": list(code.sources), "runtime_files": list(RUNTIME),
+        "runtime_files": list(RUNTIME),
         "solver_manifest": {"name": "impactc_sqp", "options": options,
                             "hessian": mode},
         "statuses": STATUSES,

@@ -117,7 +117,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "T_index": nlp.T_index,
         "tolerances": {"primal": c_double(TOLERANCES.primal), "dual": c_double(TOLERANCES.dual),
                        "complementarity": c_double(TOLERANCES.complementarity)},
-        "c_sources": list(code.sources), "runtime_files": [],
+        "runtime_files": [],
         "solver_manifest": {"name": "sqpmethod", "qpsol": qpsol,
                             "max_iter": int(options.get("max_iter", 50))},
     }
