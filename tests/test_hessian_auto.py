@@ -77,42 +77,51 @@ solver: {name: impactc_sqp}
 """
 
 
-def _rk4_nodes(x: float, u: float, h: float, steps: int) -> list[tuple[float, float]]:
-    """RK4 on x' = -2 sin(x) + u, written out: (state, weight) where the integrand is
-    evaluated."""
+def _rk4_samples(x: float, u: float, h: float, steps: int) -> list[tuple[float, float]]:
+    """RK4 on x' = -2 sin(x) + u, written out: (state, weight) where the Gauss-Newton
+    Hessian samples J'HJ, Simpson's rule: over the points where the steps meet (steps
+    even), or over each step with the mean of RK4's two midpoint stages (steps odd)."""
     def f(y: float) -> float:
         return -2 * np.sin(y) + u
-    nodes = []
+    points, mids = [x], []
     for _ in range(steps):
         k1 = f(x)
         k2 = f(x + h / 2 * k1)
         k3 = f(x + h / 2 * k2)
         k4 = f(x + h * k3)
-        nodes += [(x, h / 6), (x + h / 2 * k1, h / 3), (x + h / 2 * k2, h / 3),
-                  (x + h * k3, h / 6)]
+        mids.append(x + h / 4 * (k1 + k2))  # the mean of x + h/2 k1 and x + h/2 k2
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return nodes
+        points.append(x)
+    if steps % 2 == 0:
+        return [(y, h / 3 * (1 if j in (0, steps) else 4 if j % 2 else 2))
+                for j, y in enumerate(points)]
+    samples = []
+    for j in range(steps):
+        samples += [(points[j], h / 6 * (1 if j == 0 else 2)), (mids[j], 4 * h / 6)]
+    return samples + [(points[-1], h / 6)]
 
 
+@pytest.mark.parametrize("steps", [2, 3])
 def test_the_gauss_newton_hessian_of_an_integral_drops_the_integrators_curvature(
-        tmp_path) -> None:
-    """J'HJ at RK4's nodes, J by central differences of RK4 written out, against the stage's
-    Gauss-Newton function; it differs from the cost's own Hessian (which has the curvature
-    of RK4's states) and is positive semidefinite."""
+        tmp_path, steps: int) -> None:
+    """J'HJ by Simpson's rule, J by central differences of RK4 written out, against the
+    stage's Gauss-Newton function; it differs from the cost's own Hessian (which has the
+    curvature of RK4's states) and is positive semidefinite."""
     import casadi as ca
     path = tmp_path / "swing.yaml"
-    path.write_text(PENDULUM_LIKE)
+    path.write_text(PENDULUM_LIKE.replace("steps: 2", f"steps: {steps}"))
     nlp = compile_nlp(path, Overrides())
     c = nlp.stages.stage(1)
     assert c.gauss_newton is not None and c.nx == 1
-    x, u, h, eps = 0.7, -0.4, 1.0 / 4 / 2, 1e-6
+    x, u, h, eps = 0.7, -0.4, 1.0 / 4 / steps, 1e-6
     ps = nlp.stages.stage_parameters(1, nlp.p_default)
     H = np.array(c.gauss_newton()(x, u, ps)).reshape(2, 2)
     expected = np.zeros((2, 2))
-    nodes = _rk4_nodes(x, u, h, 2)
-    for j, (_, weight) in enumerate(nodes):
-        dy_dx, dy_du = ((_rk4_nodes(x + dx, u + du, h, 2)[j][0] -
-                         _rk4_nodes(x - dx, u - du, h, 2)[j][0]) / (2 * eps)
+    samples = _rk4_samples(x, u, h, steps)
+    assert sum(w for _, w in samples) == pytest.approx(1.0 / 4)
+    for j, (_, weight) in enumerate(samples):
+        dy_dx, dy_du = ((_rk4_samples(x + dx, u + du, h, steps)[j][0] -
+                         _rk4_samples(x - dx, u - du, h, steps)[j][0]) / (2 * eps)
                         for dx, du in ((eps, 0.0), (0.0, eps)))
         J = np.array([[dy_dx, dy_du], [0.0, 1.0]])
         expected += weight * J.T @ np.diag([6.0, 2.0]) @ J
@@ -121,6 +130,33 @@ def test_the_gauss_newton_hessian_of_an_integral_drops_the_integrators_curvature
     xs, us = ca.SX.sym("x"), ca.SX.sym("u")
     own = ca.Function("own", [xs, us], [ca.hessian(c.cost(xs, us, ps), ca.vertcat(xs, us))[0]])
     assert np.max(np.abs(np.array(own(x, u)) - H)) > 1e-4
+
+
+def test_simpsons_gauss_newton_hessian_is_the_integral_of_jhj(tmp_path) -> None:
+    """The rule's point: int_0^T/N J(t)' H J(t) dt, computed by a fine trapezoid over a fine
+    RK4 of the written-out model, within 1e-3 of the stage's Gauss-Newton Hessian (3e-4
+    here; J'HJ at RK4's own eight nodes is within 6e-5: both far closer than the curvature
+    Gauss-Newton drops, 0.066 in H[0, 0] above)."""
+    path = tmp_path / "swing.yaml"
+    path.write_text(PENDULUM_LIKE)
+    nlp = compile_nlp(path, Overrides())
+    c = nlp.stages.stage(1)
+    x, u, eps, fine = 0.7, -0.4, 1e-6, 2000
+    ps = nlp.stages.stage_parameters(1, nlp.p_default)
+    H = np.array(c.gauss_newton()(x, u, ps)).reshape(2, 2)
+
+    def trajectory(x0: float, u0: float) -> np.ndarray:
+        h, ys = 0.25 / fine, [x0]
+        for _ in range(fine):
+            ys.append(_rk4_samples(ys[-1], u0, h, 1)[-1][0])
+        return np.array(ys)
+    dx = (trajectory(x + eps, u) - trajectory(x - eps, u)) / (2 * eps)
+    du = (trajectory(x, u + eps) - trajectory(x, u - eps)) / (2 * eps)
+    integrand = np.array([np.array([[a, b], [0.0, 1.0]]).T @ np.diag([6.0, 2.0]) @
+                          np.array([[a, b], [0.0, 1.0]]) for a, b in zip(dx, du, strict=True)])
+    weights = np.full(fine + 1, 0.25 / fine)
+    weights[[0, -1]] /= 2
+    np.testing.assert_allclose(H, np.tensordot(weights, integrand, axes=1), atol=1e-3)
 
 
 def test_a_linear_models_gauss_newton_hessian_is_the_costs_own() -> None:

@@ -173,8 +173,8 @@ class ClassBuilder:
     def _gauss_newton(self, x: Any, u: Any, cost: Any, quad: Any, xk: Any, uk: Any, zk: Any,
                       params: Any, t: Any, T: Any) -> Any:
         """The cost's Hessian in v = (x, u) with the integral's replaced by sum_j w_j J_j'
-        H_j J_j over the integrator's quadrature nodes: J_j the Jacobian of (Y_j, u) in v,
-        H_j the integrand's Hessian in (y, u) at the node."""
+        H_j J_j over the integrator's Gauss-Newton samples (integrators.explicit_nodes): J_j
+        the Jacobian of (Y_j, u) in v, H_j the integrand's Hessian in (y, u) there."""
         v = ca.vertcat(x, u)
         m = self.problem.model
         y, w = self.symbolic.sym("y", m.nx), self.symbolic.sym("w", m.nu)
@@ -182,11 +182,15 @@ class ClassBuilder:
         integrand = self.stage.rhs(y, w, zk, params, tj, Tj)[2]
         H = ca.hessian(integrand, ca.vertcat(y, w))[0]
         Y, times, weights = self.interval.nodes(xk, uk, zk, params, t, T)
+        if not ca.depends_on(ca.jacobian(ca.vec(Y), v), v):
+            # states affine in (x_k, u_k): no curvature to drop, and the cost's own Hessian
+            # is its quadrature's exactly (Simpson's rule only approximates it)
+            return ca.hessian(cost, v)[0]
         total = 0
         for j in range(Y.shape[1]):
             J = ca.jacobian(ca.vertcat(Y[:, j], uk), v)
             H_j = ca.substitute([H], [y, w, tj, Tj], [Y[:, j], uk, times[j], T])[0]
-            total += weights[j] * ca.mtimes([J.T, H_j, J])
+            total += weights[j] * _symmetric_product(J, ca.mtimes(H_j, J))
         return ca.hessian(cost - quad, v)[0] + total
 
     def _scales(self, blocks: tuple[Block, ...]) -> np.ndarray:
@@ -346,6 +350,21 @@ class _Getter:
         vector, b = found
         part = vector[b.offset: b.offset + b.size]
         return ca.reshape(part, *b.shape) if len(b.shape) == 2 else part
+
+
+def _symmetric_product(J: Any, HJ: Any) -> Any:
+    """J' (H J) for a symmetric H, each entry of the lower triangle one dot product, mirrored
+    (half the multiplications of the full product)."""
+    n = J.shape[1]
+    out = ca.SX.zeros(n, n)
+    for b in range(n):
+        for a in range(b, n):
+            entry = ca.dot(J[:, a], HJ[:, b])
+            if entry.is_zero():
+                continue
+            out[a, b] = entry
+            out[b, a] = entry
+    return out
 
 
 def _column(values: np.ndarray) -> ca.DM:

@@ -144,10 +144,13 @@ def class_functions(c: StageClass, mode: str = "exact") -> dict[str, ca.Function
         own = blocks(ca.hessian(lagrangian, v)[0] if v.shape[0] else sym(0, 0))
         if exact or c.gauss_newton is None:
             return own
-        # an integral's: J'HJ at the integrator's nodes drops its states' curvature too, and
-        # is the cheaper where the states are few (the cart pendulum's 1,789 instructions
-        # against 4,472); with many (the chain's 15) its products cost more (47,637 against
-        # 31,568) than the cost's own Hessian through the integrator: the fewer wins
+        # an integral's: J'HJ by Simpson's rule over the integrator's steps drops its states'
+        # curvature too, and is the cheaper (the cart pendulum's 1,405 instructions against
+        # 4,472, the chain's 20,155 against 31,568; J'HJ at RK4's eight nodes cost the chain
+        # 47,637); the fewer wins. (The cost's own Hessian keeps the curvature of the states
+        # that its gradient weighs: the chain's transient converged in one iteration where
+        # Gauss-Newton's takes two, steps 23 to 45 of its loop; at rest, most of an MPC
+        # loop, the two are one.)
         nodes = blocks(sigma * c.gauss_newton()(x, u, ps))
         return nodes if nodes.n_instructions() < own.n_instructions() else own
 
