@@ -63,8 +63,10 @@ def parse_loop(text: str) -> dict[str, list]:
     return parsed
 
 
-def compile_runtime_program(source: Path, out: Path, sanitize: bool = True) -> Path:
-    """A unit test of the runtime (tests/c/runtime/), strict, under the sanitizers by default."""
+def compile_runtime_program(source: Path, out: Path, sanitize: bool = True,
+                            defines: tuple[str, ...] = ()) -> Path:
+    """A unit test of the runtime (tests/c/runtime/), strict, under the sanitizers by default;
+    defines (NAME=VALUE) as the generated solver sets them before it includes the runtime."""
     flags = SANITIZE if sanitize else ["-O2"]
-    return compile_once(out, ["cc", *STRICT, *flags, f"-I{RUNTIME}", "-o", str(out),
-                              str(source), "-lm"], out.parent)
+    return compile_once(out, ["cc", *STRICT, *flags, *(f"-D{d}" for d in defines),
+                              f"-I{RUNTIME}", "-o", str(out), str(source), "-lm"], out.parent)

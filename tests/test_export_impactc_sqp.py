@@ -116,6 +116,16 @@ def test_rti_on_a_linear_quadratic_problem_is_the_exact_solve(folders: dict[str,
     np.testing.assert_allclose(rti["u"], exact["u"], rtol=1e-7, atol=1e-7)
 
 
+@pytest.mark.parametrize("name, nx", [("motor", 2), ("cart_pendulum", 4), ("race_car", 4)])
+def test_the_runtime_is_compiled_for_the_problems_number_of_states(
+        name: str, nx: int, folders: dict[str, Path]) -> None:
+    """Every stage of these has the same number of states: the solver compiles the runtime
+    for it (its loops over the states of known length), so that the tests against ipopt and
+    CasADi above hold for the runtime sized at compile time; tests/test_runtime.py holds it
+    with sizes at run time."""
+    assert f"#define IC_FIXED_NX {nx}\n" in (folders[name] / f"{name}.c").read_text()
+
+
 def test_no_heap_use_while_solving(folders: dict[str, Path]) -> None:
     folder = folders["motor"]
     wrap = [f"-Wl,--wrap={f}" for f in ("malloc", "calloc", "realloc", "free")]

@@ -166,6 +166,51 @@ QP_CASES = [  # N, nx, nu, ng, width, terminal rows, x0 fixed
                          ids=[f"N{c[0]}-nx{c[1]}-nu{c[2]}-ng{c[3]}" for c in QP_CASES])
 @pytest.mark.parametrize("seed", range(5))
 def test_qp_equals_clarabel_and_piqp(qp_program: Path, case, seed: int) -> None:
+    assert_qp_equals_clarabel_and_piqp(qp_program, case, seed)
+
+
+# the runtime as a generated solver compiles it where every stage has 2 states
+FIXED_NX = 2
+
+
+@pytest.fixture(scope="module")
+def fixed_nx_programs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("runtime_fixed_nx")
+    return {name: compile_runtime_program(C_RUNTIME_TESTS / f"{name}_check.c",
+                                          folder / f"{name}_check",
+                                          defines=(f"IC_FIXED_NX={FIXED_NX}",))
+            for name in ("lq", "qp")}
+
+
+@pytest.mark.parametrize("case", [c for c in QP_CASES if c[1] == FIXED_NX],
+                         ids=[f"N{c[0]}-nu{c[2]}-ng{c[3]}" for c in QP_CASES
+                              if c[1] == FIXED_NX])
+@pytest.mark.parametrize("seed", range(2))
+def test_the_qp_sized_at_compile_time_equals_clarabel_and_piqp(
+        fixed_nx_programs: dict[str, Path], case, seed: int) -> None:
+    assert_qp_equals_clarabel_and_piqp(fixed_nx_programs["qp"], case, seed)
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if c[1] == FIXED_NX],
+                         ids=[f"N{c[0]}-nu{c[2]}" for c in CASES if c[1] == FIXED_NX])
+def test_the_riccati_sized_at_compile_time_equals_the_dense_kkt_solve(
+        fixed_nx_programs: dict[str, Path], case) -> None:
+    N, nx, nu, rows, terminal, fixed = case
+    stages = random_lq(np.random.default_rng(N), N, nx, nu, rows, terminal, fixed)
+    status, c = run_lq(fixed_nx_programs["lq"], stages)
+    assert status == "0"
+    assert_same(c, dense_lq(stages))
+
+
+def test_the_runtime_sized_at_compile_time_refuses_other_sizes(
+        fixed_nx_programs: dict[str, Path]) -> None:
+    stages = random_lq(np.random.default_rng(3), 4, FIXED_NX + 1, 1, [0] * 5, 0, True)
+    result = subprocess.run([str(fixed_nx_programs["lq"])], input=lq_input(stages),
+                            capture_output=True, text=True, timeout=60)
+    assert (result.returncode, result.stdout) == (1, "status setup\n")
+
+
+def assert_qp_equals_clarabel_and_piqp(qp_program: Path, case, seed: int) -> None:
     N, nx, nu, ng, width, terminal, fixed = case
     rng = np.random.default_rng(7000 + 100 * seed + N)
     stages = random_qp(rng, N, nx, nu, ng, width, terminal, fixed)

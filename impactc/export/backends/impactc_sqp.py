@@ -269,6 +269,13 @@ def _reads(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
             "reads_size": max(1, len(index))}
 
 
+def _fixed_nx(stage_dims: list[tuple[int, ...]]) -> int | None:
+    """The one number of states of every stage, if there is one: the runtime is then compiled
+    for it (IC_FIXED_NX), its loops over the states of known length."""
+    sizes = {d[0] for d in stage_dims}
+    return sizes.pop() if len(sizes) == 1 and min(sizes) > 0 else None
+
+
 def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     ocp, N = nlp.stages, nlp.N
     mode = hessian_mode(nlp)  # once: it differentiates every objective term
@@ -324,6 +331,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "stage_ng": c_ints([d[2] for d in stage_dims]),
         "nps_max": nps_max,
         "nx_max": max(1, nx_max), "nu_max": max(1, nu_max),
+        "fixed_nx": _fixed_nx(stage_dims),
         "memory_doubles": f"{doubles} + IC_GLOBAL_DOUBLES({nx_max}, {nu_max}, {L})",
         "memory_ints": f"{ints} + IC_GLOBAL_INTS({nx_max}, {nu_max}, {L})",
         "ps_index": c_ints(np.concatenate(ps_index) if ps_index else []),

@@ -29,11 +29,11 @@ IC_STATIC ic_real ic_entry_value(const ic_qp_stage* s, int c, const ic_real* u, 
   int j;
   ic_real v;
   if (c < s->nu) return u[c];
-  if (c < s->nu + s->nx) return x[c - s->nu];
-  c -= s->nu + s->nx;
+  if (c < s->nu + IC_NX(s->nx)) return x[c - s->nu];
+  c -= s->nu + IC_NX(s->nx);
   v = 0.0;
   for (j = 0; j < s->nu; ++j) v += s->D[c + j * s->ng] * u[j];
-  for (j = 0; j < s->nx; ++j) v += s->C[c + j * s->ng] * x[j];
+  for (j = 0; j < IC_NX(s->nx); ++j) v += s->C[c + j * s->ng] * x[j];
   return v;
 }
 
@@ -44,18 +44,18 @@ IC_STATIC void ic_entry_add(const ic_qp_stage* s, int c, ic_real w, ic_real* gu,
     gu[c] += w;
     return;
   }
-  if (c < s->nu + s->nx) {
+  if (c < s->nu + IC_NX(s->nx)) {
     gx[c - s->nu] += w;
     return;
   }
-  c -= s->nu + s->nx;
+  c -= s->nu + IC_NX(s->nx);
   for (j = 0; j < s->nu; ++j) gu[j] += w * s->D[c + j * s->ng];
-  for (j = 0; j < s->nx; ++j) gx[j] += w * s->C[c + j * s->ng];
+  for (j = 0; j < IC_NX(s->nx); ++j) gx[j] += w * s->C[c + j * s->ng];
 }
 
 /* the recursion's Hessian blocks += w * J_c' J_c */
 IC_STATIC void ic_entry_add_hessian(const ic_qp_stage* s, int c, ic_real w, ic_lq_stage* l) {
-  int i, j, nu = s->nu, nx = s->nx, ng = s->ng;
+  int i, j, nu = s->nu, nx = IC_NX(s->nx), ng = s->ng;
   if (c < nu) {
     l->R[c + c * nu] += w;
     return;
@@ -78,7 +78,7 @@ IC_STATIC void ic_entry_add_hessian(const ic_qp_stage* s, int c, ic_real w, ic_l
 
 /* row `row` of the recursion's equality rows = J_c (its right-hand side is set apart) */
 IC_STATIC void ic_entry_row(const ic_qp_stage* s, int c, ic_lq_stage* l, int ld, int row) {
-  int j, nu = s->nu, nx = s->nx;
+  int j, nu = s->nu, nx = IC_NX(s->nx);
   for (j = 0; j < nu; ++j) l->Eu[row + j * ld] = 0.0;
   for (j = 0; j < nx; ++j) l->Ex[row + j * ld] = 0.0;
   if (c < nu) {
@@ -142,8 +142,8 @@ IC_STATIC void ic_qp_load_matrices(ic_qp* qp, int use_active, int use_barrier) {
       l->q = s->lq_q;
       l->b = s->lq_b;
       ic_copy(s->nu * s->nu, s->R, l->R);
-      ic_copy(s->nu * s->nx, s->S, l->S);
-      ic_copy(s->nx * s->nx, s->Q, l->Q);
+      ic_copy(s->nu * IC_NX(s->nx), s->S, l->S);
+      ic_copy(IC_NX(s->nx) * IC_NX(s->nx), s->Q, l->Q);
     } else {  /* the recursion reads, never writes, these */
       l->R = s->R;
       l->S = s->S;
@@ -193,8 +193,8 @@ IC_STATIC int ic_qp_solve_active(ic_qp* qp) {
     ic_lq_stage* l = &qp->lq.stages[k];
     int row = 0;
     ic_copy(s->nu, l->u, s->u);
-    ic_copy(s->nx, l->x, s->x);
-    ic_copy(s->nx, l->lam, s->lam);
+    ic_copy(IC_NX(s->nx), l->x, s->x);
+    ic_copy(IC_NX(s->nx), l->lam, s->lam);
     for (c = 0; c < s->nc; ++c) {
       s->mu[c] = (s->kind[c] & IC_IS_EQUAL || s->active[c]) ? l->mu[row++] : 0.0;
     }
@@ -249,20 +249,20 @@ IC_STATIC ic_real ic_qp_stationarity(ic_qp* qp) {
     ic_real* gu = s->wrk;
     ic_real* gx = s->wrk + s->nu;
     ic_copy(s->nu, s->r, gu);
-    ic_copy(s->nx, s->q, gx);
-    scale = ic_max(scale, ic_max(ic_norm_inf(s->nu, s->r), ic_norm_inf(s->nx, s->q)));
+    ic_copy(IC_NX(s->nx), s->q, gx);
+    scale = ic_max(scale, ic_max(ic_norm_inf(s->nu, s->r), ic_norm_inf(IC_NX(s->nx), s->q)));
     ic_gemv_n(s->nu, s->nu, 1.0, s->R, s->nu, s->u, 1.0, gu);
-    ic_gemv_n(s->nu, s->nx, 1.0, s->S, s->nu, s->x, 1.0, gu);
-    ic_gemv_t(s->nu, s->nx, 1.0, s->S, s->nu, s->u, 1.0, gx);
-    ic_gemv_n(s->nx, s->nx, 1.0, s->Q, s->nx, s->x, 1.0, gx);
-    if (k > 0) for (i = 0; i < s->nx; ++i) gx[i] -= s->lam[i];
+    ic_gemv_n(s->nu, IC_NX(s->nx), 1.0, s->S, s->nu, s->x, 1.0, gu);
+    ic_gemv_t(s->nu, IC_NX(s->nx), 1.0, s->S, s->nu, s->u, 1.0, gx);
+    ic_gemv_n(IC_NX(s->nx), IC_NX(s->nx), 1.0, s->Q, IC_NX(s->nx), s->x, 1.0, gx);
+    if (k > 0) for (i = 0; i < IC_NX(s->nx); ++i) gx[i] -= s->lam[i];
     if (k < qp->N) {
       const ic_qp_stage* n = &qp->stages[k + 1];
       ic_gemv_t(s->nxn, s->nu, 1.0, s->B, s->nxn, n->lam, 1.0, gu);
-      ic_gemv_t(s->nxn, s->nx, 1.0, s->A, s->nxn, n->lam, 1.0, gx);
+      ic_gemv_t(s->nxn, IC_NX(s->nx), 1.0, s->A, s->nxn, n->lam, 1.0, gx);
     }
     for (c = 0; c < s->nc; ++c) if (s->mu[c] != 0.0) ic_entry_add(s, c, s->mu[c], gu, gx);
-    worst = ic_max(worst, ic_norm_inf(s->nu + s->nx, s->wrk));
+    worst = ic_max(worst, ic_norm_inf(s->nu + IC_NX(s->nx), s->wrk));
   }
   return worst / scale;
 }
@@ -332,19 +332,19 @@ IC_STATIC ic_real ic_qp_residuals(ic_qp* qp, ic_real* dual) {
     int row = 0;
     /* stationarity: H v + h + B'lam' + [A'lam' - lam] + J'(nu or z_u - z_l) */
     ic_copy(s->nu, s->r, l->r);
-    ic_copy(s->nx, s->q, l->q);
+    ic_copy(IC_NX(s->nx), s->q, l->q);
     ic_gemv_n(s->nu, s->nu, 1.0, s->R, s->nu, s->u, 1.0, l->r);
-    ic_gemv_n(s->nu, s->nx, 1.0, s->S, s->nu, s->x, 1.0, l->r);
-    ic_gemv_t(s->nu, s->nx, 1.0, s->S, s->nu, s->u, 1.0, l->q);
-    ic_gemv_n(s->nx, s->nx, 1.0, s->Q, s->nx, s->x, 1.0, l->q);
-    if (k > 0) for (i = 0; i < s->nx; ++i) l->q[i] -= s->lam[i];
+    ic_gemv_n(s->nu, IC_NX(s->nx), 1.0, s->S, s->nu, s->x, 1.0, l->r);
+    ic_gemv_t(s->nu, IC_NX(s->nx), 1.0, s->S, s->nu, s->u, 1.0, l->q);
+    ic_gemv_n(IC_NX(s->nx), IC_NX(s->nx), 1.0, s->Q, IC_NX(s->nx), s->x, 1.0, l->q);
+    if (k > 0) for (i = 0; i < IC_NX(s->nx); ++i) l->q[i] -= s->lam[i];
     if (k < qp->N) {
       const ic_qp_stage* n = &qp->stages[k + 1];
       ic_gemv_t(s->nxn, s->nu, 1.0, s->B, s->nxn, n->lam, 1.0, l->r);
-      ic_gemv_t(s->nxn, s->nx, 1.0, s->A, s->nxn, n->lam, 1.0, l->q);
+      ic_gemv_t(s->nxn, IC_NX(s->nx), 1.0, s->A, s->nxn, n->lam, 1.0, l->q);
       /* dynamics residual A x + B u + b - x_next */
       ic_copy(s->nxn, s->b, l->b);
-      ic_gemv_n(s->nxn, s->nx, 1.0, s->A, s->nxn, s->x, 1.0, l->b);
+      ic_gemv_n(s->nxn, IC_NX(s->nx), 1.0, s->A, s->nxn, s->x, 1.0, l->b);
       ic_gemv_n(s->nxn, s->nu, 1.0, s->B, s->nxn, s->u, 1.0, l->b);
       for (i = 0; i < s->nxn; ++i) {
         l->b[i] -= n->x[i];
@@ -378,7 +378,7 @@ IC_STATIC ic_real ic_qp_residuals(ic_qp* qp, ic_real* dual) {
       }
     }
     {
-      ic_real d = ic_norm_inf(s->nu, l->r), e = ic_norm_inf(s->nx, l->q);
+      ic_real d = ic_norm_inf(s->nu, l->r), e = ic_norm_inf(IC_NX(s->nx), l->q);
       if (d > *dual || d != d) *dual = d;
       if (e > *dual || e != e) *dual = e;
     }
@@ -446,10 +446,10 @@ IC_STATIC int ic_qp_newton(ic_qp* qp, ic_real sigma_mu, int corrector) {
     ic_real* rd_x = rd_u + s->nu;
     if (!corrector) {  /* keep r_d: the corrector reuses it */
       ic_copy(s->nu, l->r, rd_u);
-      ic_copy(s->nx, l->q, rd_x);
+      ic_copy(IC_NX(s->nx), l->q, rd_x);
     } else {
       ic_copy(s->nu, rd_u, l->r);
-      ic_copy(s->nx, rd_x, l->q);
+      ic_copy(IC_NX(s->nx), rd_x, l->q);
     }
     for (c = 0; c < s->nc; ++c) {
       int kind = s->kind[c];
@@ -470,8 +470,8 @@ IC_STATIC int ic_qp_newton(ic_qp* qp, ic_real sigma_mu, int corrector) {
     ic_qp_stage* s = &qp->stages[k];
     ic_lq_stage* l = &qp->lq.stages[k];
     ic_copy(s->nu, l->u, s->du);
-    ic_copy(s->nx, l->x, s->dx);
-    ic_copy(s->nx, l->lam, s->dlam);
+    ic_copy(IC_NX(s->nx), l->x, s->dx);
+    ic_copy(IC_NX(s->nx), l->lam, s->dlam);
     row = 0;
     for (c = 0; c < s->nc; ++c) {
       int kind = s->kind[c];
@@ -554,7 +554,7 @@ IC_STATIC void ic_qp_take_step(ic_qp* qp, ic_real alpha) {
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     for (i = 0; i < s->nu; ++i) s->u[i] += alpha * s->du[i];
-    for (i = 0; i < s->nx; ++i) {
+    for (i = 0; i < IC_NX(s->nx); ++i) {
       s->x[i] += alpha * s->dx[i];
       s->lam[i] += alpha * s->dlam[i];
     }
@@ -581,7 +581,7 @@ IC_STATIC void ic_qp_start(ic_qp* qp) {
   int k, c, side;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
-    ic_fill(s->nx, 0.0, s->lam);
+    ic_fill(IC_NX(s->nx), 0.0, s->lam);
     for (c = 0; c < s->nc; ++c) {
       ic_real y = ic_entry_value(s, c, s->u, s->x);
       s->nu_eq[c] = 0.0;
@@ -623,7 +623,7 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
     int k;
     for (k = 0; k <= qp->N; ++k) {
       scale = ic_max(scale, ic_norm_inf(qp->stages[k].nu, qp->stages[k].r));
-      scale = ic_max(scale, ic_norm_inf(qp->stages[k].nx, qp->stages[k].q));
+      scale = ic_max(scale, ic_norm_inf(IC_NX(qp->stages[k].nx), qp->stages[k].q));
       scale = ic_max(scale, ic_norm_inf(qp->stages[k].nc, qp->stages[k].soft));
     }
   }
@@ -706,7 +706,7 @@ IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
   /* the interior point from the given primal point (the caller's: 0 in an SQP's step) */
   for (k = 0; k <= qp->N; ++k) {
     ic_fill(qp->stages[k].nu, 0.0, qp->stages[k].u);
-    ic_fill(qp->stages[k].nx, 0.0, qp->stages[k].x);
+    ic_fill(IC_NX(qp->stages[k].nx), 0.0, qp->stages[k].x);
   }
   qp->used_ipm = 1;
   status = ic_qp_interior_point(qp);
@@ -727,16 +727,16 @@ IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
     for (k = 0; k <= qp->N; ++k) {
       ic_qp_stage* s = &qp->stages[k];
       ic_copy(s->nu, s->u, s->du);
-      ic_copy(s->nx, s->x, s->dx);
-      ic_copy(s->nx, s->lam, s->dlam);
+      ic_copy(IC_NX(s->nx), s->x, s->dx);
+      ic_copy(IC_NX(s->nx), s->lam, s->dlam);
       ic_copy(s->nc, s->mu, s->dnu);
     }
     if (ic_qp_active_set(qp, 3) == IC_QP_SOLVED) return qp->verified = 1, IC_QP_SOLVED;
     for (k = 0; k <= qp->N; ++k) {
       ic_qp_stage* s = &qp->stages[k];
       ic_copy(s->nu, s->du, s->u);
-      ic_copy(s->nx, s->dx, s->x);
-      ic_copy(s->nx, s->dlam, s->lam);
+      ic_copy(IC_NX(s->nx), s->dx, s->x);
+      ic_copy(IC_NX(s->nx), s->dlam, s->lam);
       ic_copy(s->nc, s->dnu, s->mu);
     }
     return ipm_status;

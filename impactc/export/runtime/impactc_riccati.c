@@ -14,6 +14,17 @@
  * factor() needs the matrices only; solve() the vectors: an interior-point method factors once
  * per iteration and solves twice (predictor, corrector). */
 
+/* A stage's number of states. Where every stage has the same, the generated solver says so
+ * (IC_FIXED_NX, defined before it includes this file), and it is a constant: the compiler
+ * unrolls the loops over the states and sizes the products of a stage's blocks at compile
+ * time (the motor's 2 x 2 blocks spent more on their loops than on their arithmetic). The
+ * setup refuses other sizes. */
+#ifdef IC_FIXED_NX
+#define IC_NX(nx) IC_FIXED_NX
+#else
+#define IC_NX(nx) (nx)
+#endif
+
 /* ---- factor: the matrices, backward ---- */
 
 /* Stack this stage's rows with the constraint-to-go of the next one:
@@ -24,7 +35,7 @@ IC_STATIC void ic_stack_rows(const ic_lq_stage* s, const ic_lq_stage* next, int 
   int i, j, m = s->m;
   for (i = 0; i < s->ne; ++i) {
     for (j = 0; j < s->nu; ++j) s->Fu[j + i * s->nu] = s->Eu[i + j * ld_rows];
-    for (j = 0; j < s->nx; ++j) gx[i + j * m] = s->Ex[i + j * ld_rows];
+    for (j = 0; j < IC_NX(s->nx); ++j) gx[i + j * m] = s->Ex[i + j * ld_rows];
   }
   if (next && next->mh > 0) {
     /* (H B)' = B' H': nu x mh; H A: mh x nx */
@@ -32,13 +43,13 @@ IC_STATIC void ic_stack_rows(const ic_lq_stage* s, const ic_lq_stage* next, int 
       for (j = 0; j < s->nu; ++j) {
         int l;
         ic_real v = 0.0;
-        for (l = 0; l < s->nxn; ++l) v += next->H[i + l * next->nx] * s->B[l + j * s->nxn];
+        for (l = 0; l < s->nxn; ++l) v += next->H[i + l * IC_NX(next->nx)] * s->B[l + j * s->nxn];
         s->Fu[j + (s->ne + i) * s->nu] = v;
       }
-      for (j = 0; j < s->nx; ++j) {
+      for (j = 0; j < IC_NX(s->nx); ++j) {
         int l;
         ic_real v = 0.0;
-        for (l = 0; l < s->nxn; ++l) v += next->H[i + l * next->nx] * s->A[l + j * s->nxn];
+        for (l = 0; l < s->nxn; ++l) v += next->H[i + l * IC_NX(next->nx)] * s->A[l + j * s->nxn];
         gx[s->ne + i + j * m] = v;
       }
     }
@@ -51,38 +62,39 @@ IC_STATIC int ic_propagate(ic_lq_stage* s, const ic_real* gx, ic_real* work) {
   int i, j, l, m = s->m, r = s->rank, nrest = m - r;
   ic_real* t = work;  /* the propagated rows, transposed: nx x nrest */
   for (i = 0; i < nrest; ++i) {
-    for (j = 0; j < s->nx; ++j) {
+    for (j = 0; j < IC_NX(s->nx); ++j) {
       ic_real v = gx[s->perm[r + i] + j * m];
       for (l = 0; l < r; ++l) v -= s->X12[l + i * s->nu] * gx[s->perm[l] + j * m];
-      t[j + i * s->nx] = v;
+      t[j + i * IC_NX(s->nx)] = v;
     }
   }
-  if (nrest == 0 || s->nx == 0) {
+  if (nrest == 0 || IC_NX(s->nx) == 0) {
     s->mh = 0;
     s->rank_h = 0;
     return nrest;
   }
   {
-    ic_real* tau = t + s->nx * nrest;
-    ic_real* w = tau + (s->nx < nrest ? s->nx : nrest) + 1;
+    ic_real* tau = t + IC_NX(s->nx) * nrest;
+    ic_real* w = tau + (IC_NX(s->nx) < nrest ? IC_NX(s->nx) : nrest) + 1;
     ic_real norm = 0.0;
     int rk;
-    for (i = 0; i < s->nx * nrest; ++i) if (fabs(t[i]) > norm) norm = fabs(t[i]);
+    for (i = 0; i < IC_NX(s->nx) * nrest; ++i) if (fabs(t[i]) > norm) norm = fabs(t[i]);
     if (norm == 0.0) {
       rk = 0;
       for (i = 0; i < nrest; ++i) s->perm_h[i] = i;
     } else {
       /* copy before the QR: the kept rows are the original ones, not R's */
       ic_real* keep = w + nrest;
-      ic_copy(s->nx * nrest, t, keep);
-      rk = ic_geqp3(s->nx, nrest, t, s->nx, s->perm_h, tau, w, IC_RANK_TOL);
+      ic_copy(IC_NX(s->nx) * nrest, t, keep);
+      rk = ic_geqp3(IC_NX(s->nx), nrest, t, IC_NX(s->nx), s->perm_h, tau, w, IC_RANK_TOL);
       for (i = 0; i < rk; ++i) {
-        for (j = 0; j < s->nx; ++j) s->H[i + j * s->nx] = keep[j + s->perm_h[i] * s->nx];
+        for (j = 0; j < IC_NX(s->nx); ++j)
+          s->H[i + j * IC_NX(s->nx)] = keep[j + s->perm_h[i] * IC_NX(s->nx)];
       }
       /* dependent rows: coefficients C3 = R11^-1 R12 (rk x (nrest - rk)) */
       for (j = 0; j < nrest - rk; ++j) {
-        for (i = 0; i < rk; ++i) s->C3[i + j * s->nx] = t[i + (rk + j) * s->nx];
-        ic_trsv_un(rk, t, s->nx, s->C3 + j * s->nx);
+        for (i = 0; i < rk; ++i) s->C3[i + j * IC_NX(s->nx)] = t[i + (rk + j) * IC_NX(s->nx)];
+        ic_trsv_un(rk, t, IC_NX(s->nx), s->C3 + j * IC_NX(s->nx));
       }
     }
     s->mh = rk;
@@ -101,7 +113,7 @@ IC_STATIC int ic_box_rows(ic_lq_stage* s, const ic_lq_stage* next, int ld_rows) 
   for (j = 0; j < s->nu; ++j) s->perm_h[j] = 1;  /* free until a row fixes it */
   for (i = 0; i < s->ne; ++i) {
     int hit = -1;
-    for (j = 0; j < s->nx; ++j) if (s->Ex[i + j * ld_rows] != 0.0) return 0;
+    for (j = 0; j < IC_NX(s->nx); ++j) if (s->Ex[i + j * ld_rows] != 0.0) return 0;
     for (j = 0; j < s->nu; ++j) {
       ic_real v = s->Eu[i + j * ld_rows];
       if (v == 0.0) continue;
@@ -119,7 +131,7 @@ IC_STATIC int ic_box_rows(ic_lq_stage* s, const ic_lq_stage* next, int ld_rows) 
 
 /* The fast path's factor: K = -Quu_FF^-1 Qux_F on the free controls F, 0 on the fixed */
 IC_STATIC int ic_factor_box(ic_lq_stage* s) {
-  int nu = s->nu, nx = s->nx, nf = nu - s->rank, a, b, j;
+  int nu = s->nu, nx = IC_NX(s->nx), nf = nu - s->rank, a, b, j;
   for (b = 0; b < nf; ++b)
     for (a = 0; a < nf; ++a) s->Lyy[a + b * nf] = s->Quu[s->perm_h[a] + s->perm_h[b] * nu];
   if (nf > 0 && ic_potrf(nf, s->Lyy, nf)) return IC_NOT_CONVEX;
@@ -137,7 +149,7 @@ IC_STATIC int ic_factor_box(ic_lq_stage* s) {
 IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   ic_lq_stage* s = &lq->stages[k];
   const ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
-  int nu = s->nu, nx = s->nx, i, j, free_u;
+  int nu = s->nu, nx = IC_NX(s->nx), i, j, free_u;
   ic_real* gx = lq->work_mat;
   /* Quu = R + B'PB, Qux = S + B'PA, P_k starts as Q + A'PA: [A B]'P[A B] in two products */
   ic_copy(nu * nu, s->R, s->Quu);
@@ -240,7 +252,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
 /* The x_0 problem's matrices: QR of H_0' and the Cholesky factor of Q2' P_0 Q2. */
 IC_STATIC int ic_factor_initial(ic_lq* lq) {
   ic_lq_stage* s = &lq->stages[0];
-  int nx = s->nx, mh = s->mh, free_x, i;
+  int nx = IC_NX(s->nx), mh = s->mh, free_x, i;
   ic_real* Q2;
   lq->rank0 = 0;
   if (mh > 0) {
@@ -275,7 +287,7 @@ IC_STATIC int ic_lq_factor(ic_lq* lq) {
 IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
   ic_lq_stage* s = &lq->stages[k];
   const ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
-  int nu = s->nu, nx = s->nx, m = s->m, r = s->rank, free_u = nu - r, i, j;
+  int nu = s->nu, nx = IC_NX(s->nx), m = s->m, r = s->rank, free_u = nu - r, i, j;
   ic_real* c = lq->work;              /* nxn: P b + p of the next stage */
   ic_real* qx = c + (next ? s->nxn : 0) + 1;  /* nx, then nu: [A B]'c */
   ic_real* t = qx + nx + nu + 1;      /* nu */
@@ -304,7 +316,7 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
     ic_copy(s->ne, s->e, s->g);
     if (next && next->mh > 0) {
       ic_copy(next->mh, next->h, s->g + s->ne);
-      ic_gemv_n(next->mh, s->nxn, 1.0, next->H, next->nx, s->b, 1.0, s->g + s->ne);
+      ic_gemv_n(next->mh, s->nxn, 1.0, next->H, IC_NX(next->nx), s->b, 1.0, s->g + s->ne);
     }
     /* ka = -R11'^-1 (perm' g)[0:r]; k = Q1 ka */
     for (i = 0; i < r; ++i) t[i] = -s->g[s->perm[i]];
@@ -362,7 +374,7 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
 /* x_0 = Q1 a + Q2 y: the rows fix a, the cost-to-go chooses y; nu_0 from the stationarity */
 IC_STATIC int ic_solve_initial(ic_lq* lq) {
   ic_lq_stage* s = &lq->stages[0];
-  int nx = s->nx, r = lq->rank0, free_x = nx - r, i, j, mh = s->mh;
+  int nx = IC_NX(s->nx), r = lq->rank0, free_x = nx - r, i, j, mh = s->mh;
   ic_real* a = lq->work;
   ic_real* y = a + nx + 1;
   ic_real* t = y + nx + 1;
@@ -413,7 +425,7 @@ IC_STATIC void ic_stage_multipliers(ic_lq* lq, int k) {
   /* grad_u = Quu u + Qux x + qu; mu_p = perm [R11^-1 Q1' (-grad_u); 0] */
   ic_copy(nu, s->qu, grad);
   ic_gemv_n(nu, nu, 1.0, s->Quu, nu, s->u, 1.0, grad);
-  ic_gemv_n(nu, s->nx, 1.0, s->Qux, nu, s->x, 1.0, grad);
+  ic_gemv_n(nu, IC_NX(s->nx), 1.0, s->Qux, nu, s->x, 1.0, grad);
   if (s->box) {  /* grad_u + E' mu = 0: each row's multiplier is its control's gradient */
     for (i = 0; i < s->ne; ++i) s->mu[i] = -grad[s->perm[i]];
     return;
@@ -424,7 +436,7 @@ IC_STATIC void ic_stage_multipliers(ic_lq* lq, int k) {
   for (i = 0; i < r; ++i) mut[s->perm[i]] = a[i];
   /* + W nu_full, W = perm [-X12; I]: the kept propagated rows carry nu_h, the others none */
   ic_fill(m - r, 0.0, nfull);
-  if (s->nx > 0) for (i = 0; i < s->mh; ++i) nfull[s->perm_h[i]] = s->nu_h[i];
+  if (IC_NX(s->nx) > 0) for (i = 0; i < s->mh; ++i) nfull[s->perm_h[i]] = s->nu_h[i];
   for (i = 0; i < m - r; ++i) {
     mut[s->perm[r + i]] += nfull[i];
     for (j = 0; j < r; ++j) mut[s->perm[j]] -= s->X12[j + i * nu] * nfull[i];
@@ -442,12 +454,12 @@ IC_STATIC int ic_lq_solve(ic_lq* lq) {
   for (k = 0; k <= lq->N; ++k) {
     ic_lq_stage* s = &lq->stages[k];
     ic_copy(s->nu, s->k, s->u);
-    ic_gemv_n(s->nu, s->nx, 1.0, s->K, s->nu, s->x, 1.0, s->u);
+    ic_gemv_n(s->nu, IC_NX(s->nx), 1.0, s->K, s->nu, s->x, 1.0, s->u);
     ic_stage_multipliers(lq, k);
     if (k < lq->N) {
       ic_lq_stage* n = &lq->stages[k + 1];
       ic_copy(s->nxn, s->b, n->x);
-      ic_gemv_n(s->nxn, s->nx, 1.0, s->A, s->nxn, s->x, 1.0, n->x);
+      ic_gemv_n(s->nxn, IC_NX(s->nx), 1.0, s->A, s->nxn, s->x, 1.0, n->x);
       ic_gemv_n(s->nxn, s->nu, 1.0, s->B, s->nxn, s->u, 1.0, n->x);
     }
   }
@@ -457,16 +469,16 @@ IC_STATIC int ic_lq_solve(ic_lq* lq) {
   for (k = lq->N; k >= 0; --k) {
     ic_lq_stage* s = &lq->stages[k];
     if (s->mh == 0) {
-      ic_copy(s->nx, s->p, s->lam);
-      ic_gemv_n(s->nx, s->nx, 1.0, s->P, s->nx, s->x, 1.0, s->lam);
+      ic_copy(IC_NX(s->nx), s->p, s->lam);
+      ic_gemv_n(IC_NX(s->nx), IC_NX(s->nx), 1.0, s->P, IC_NX(s->nx), s->x, 1.0, s->lam);
       continue;
     }
-    ic_copy(s->nx, s->q, s->lam);
-    ic_gemv_n(s->nx, s->nx, 1.0, s->Q, s->nx, s->x, 1.0, s->lam);
-    ic_gemv_t(s->nu, s->nx, 1.0, s->S, s->nu, s->u, 1.0, s->lam);
-    if (k < lq->N) ic_gemv_t(s->nxn, s->nx, 1.0, s->A, s->nxn, lq->stages[k + 1].lam, 1.0,
+    ic_copy(IC_NX(s->nx), s->q, s->lam);
+    ic_gemv_n(IC_NX(s->nx), IC_NX(s->nx), 1.0, s->Q, IC_NX(s->nx), s->x, 1.0, s->lam);
+    ic_gemv_t(s->nu, IC_NX(s->nx), 1.0, s->S, s->nu, s->u, 1.0, s->lam);
+    if (k < lq->N) ic_gemv_t(s->nxn, IC_NX(s->nx), 1.0, s->A, s->nxn, lq->stages[k + 1].lam, 1.0,
                              s->lam);
-    ic_gemv_t(s->ne, s->nx, 1.0, s->Ex, lq->ld_rows, s->mu, 1.0, s->lam);
+    ic_gemv_t(s->ne, IC_NX(s->nx), 1.0, s->Ex, lq->ld_rows, s->mu, 1.0, s->lam);
   }
   return IC_OK;
 }
@@ -503,6 +515,9 @@ IC_STATIC int ic_lq_setup(ic_lq* lq, int N, const int* nx, const int* nu, int ne
                        ic_lq_stage* stages, ic_arena* a) {
   int k, nx_max = 0, nu_max = 0, m_max;
   for (k = 0; k <= N; ++k) {
+#ifdef IC_FIXED_NX
+    if (nx[k] != IC_FIXED_NX) return -1;  /* compiled for another size of the states */
+#endif
     if (nx[k] > nx_max) nx_max = nx[k];
     if (nu[k] > nu_max) nu_max = nu[k];
   }

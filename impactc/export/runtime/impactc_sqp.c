@@ -46,7 +46,7 @@ IC_STATIC void ic_sqp_project(ic_sqp* sqp) {
     ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
     for (i = 0; i < q->nu; ++i) s->u[i] = fmin(fmax(s->u[i], s->lbu[i]), s->ubu[i]);
-    for (i = 0; i < q->nx; ++i) s->x[i] = fmin(fmax(s->x[i], s->lbx[i]), s->ubx[i]);
+    for (i = 0; i < IC_NX(q->nx); ++i) s->x[i] = fmin(fmax(s->x[i], s->lbx[i]), s->ubx[i]);
   }
 }
 
@@ -77,7 +77,7 @@ IC_STATIC int ic_sqp_kept_linearization(const ic_sqp* sqp, int k) {
   const int* entries;
   int i, n;
   if (!s->linearized || sqp->linearized_scale != sqp->objective_scale ||
-      !ic_same(q->nx, s->x, s->x_lin) || !ic_same(q->nu, s->u, s->u_lin))
+      !ic_same(IC_NX(q->nx), s->x, s->x_lin) || !ic_same(q->nu, s->u, s->u_lin))
     return 0;
   if (!o->reads) return ic_same(sqp->nps, s->ps, s->ps_lin);
   n = o->reads(o->ctx, k, &entries);
@@ -105,8 +105,8 @@ IC_STATIC int ic_sqp_linearize(ic_sqp* sqp) {
     if (o->linearize(o->ctx, k, s->x, s->u, s->ps, q, s->F, &s->l, s->g)) return IC_SQP_ERROR;
     s->l *= sf;
     for (i = 0; i < q->nu; ++i) q->r[i] *= sf;
-    for (i = 0; i < q->nx; ++i) q->q[i] *= sf;
-    ic_copy(q->nx, s->x, s->x_lin);
+    for (i = 0; i < IC_NX(q->nx); ++i) q->q[i] *= sf;
+    ic_copy(IC_NX(q->nx), s->x, s->x_lin);
     ic_copy(q->nu, s->u, s->u_lin);
     ic_copy(sqp->nps, s->ps, s->ps_lin);
     s->linearized = 1;
@@ -141,7 +141,7 @@ IC_STATIC int ic_sqp_hessian(ic_sqp* sqp) {
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
-    if (hessian(o->ctx, k, s->x, s->u, s->ps, s->lam, s->mu + q->nu + q->nx,
+    if (hessian(o->ctx, k, s->x, s->u, s->ps, s->lam, s->mu + q->nu + IC_NX(q->nx),
                 sqp->objective_scale, q))
       return IC_SQP_ERROR;
   }
@@ -160,15 +160,15 @@ IC_STATIC void ic_sqp_qp_vectors(ic_sqp* sqp) {
       q->ub[i] = s->ubu[i] - s->u[i];
       if (s->lbu[i] == s->ubu[i]) q->lb[i] = q->ub[i];  /* an equality stays one */
     }
-    for (i = 0; i < q->nx; ++i) {
+    for (i = 0; i < IC_NX(q->nx); ++i) {
       q->lb[q->nu + i] = s->lbx[i] - s->x[i];
       q->ub[q->nu + i] = s->ubx[i] - s->x[i];
       if (s->lbx[i] == s->ubx[i]) q->lb[q->nu + i] = q->ub[q->nu + i];
     }
     for (i = 0; i < q->ng; ++i) {
-      q->lb[q->nu + q->nx + i] = s->lg[i] - s->g[i];
-      q->ub[q->nu + q->nx + i] = s->ug[i] - s->g[i];
-      if (s->lg[i] == s->ug[i]) q->lb[q->nu + q->nx + i] = q->ub[q->nu + q->nx + i];
+      q->lb[q->nu + IC_NX(q->nx) + i] = s->lg[i] - s->g[i];
+      q->ub[q->nu + IC_NX(q->nx) + i] = s->ug[i] - s->g[i];
+      if (s->lg[i] == s->ug[i]) q->lb[q->nu + IC_NX(q->nx) + i] = q->ub[q->nu + IC_NX(q->nx) + i];
     }
     if (k < sqp->N) {
       const ic_sqp_stage* n = &sqp->stages[k + 1];
@@ -192,11 +192,11 @@ IC_STATIC void ic_sqp_entry(const ic_sqp_stage* s, const ic_qp_stage* q, int c, 
                             ic_real* lo, ic_real* hi, ic_real* unit) {
   if (c < q->nu) {
     *v = s->u[c], *lo = s->lbu[c], *hi = s->ubu[c], *unit = s->u_unit[c];
-  } else if (c < q->nu + q->nx) {
+  } else if (c < q->nu + IC_NX(q->nx)) {
     c -= q->nu;
     *v = s->x[c], *lo = s->lbx[c], *hi = s->ubx[c], *unit = s->x_unit[c];
   } else {
-    c -= q->nu + q->nx;
+    c -= q->nu + IC_NX(q->nx);
     *v = s->g[c], *lo = s->lg[c], *hi = s->ug[c], *unit = 1.0;
   }
 }
@@ -216,11 +216,11 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
     ic_real* gu = q->wrk;          /* the stationarity residual, u then x */
     ic_real* gx = q->wrk + q->nu;
     ic_copy(q->nu, q->r, gu);
-    ic_copy(q->nx, q->q, gx);
+    ic_copy(IC_NX(q->nx), q->q, gx);
     if (k < sqp->N) {
       const ic_sqp_stage* n = &sqp->stages[k + 1];
       ic_gemv_t(q->nxn, q->nu, 1.0, q->B, q->nxn, s->lam, 1.0, gu);
-      ic_gemv_t(q->nxn, q->nx, 1.0, q->A, q->nxn, s->lam, 1.0, gx);
+      ic_gemv_t(q->nxn, IC_NX(q->nx), 1.0, q->A, q->nxn, s->lam, 1.0, gx);
       for (i = 0; i < q->nxn; ++i, ++n_mult) {
         ic_real gap = fabs(s->F[i] - n->x[i]);
         primal = ic_max(primal, ic_max(gap, gap * n->x_unit[i]));
@@ -230,20 +230,20 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
     }
     if (k > 0) {
       const ic_sqp_stage* prev = &sqp->stages[k - 1];
-      for (i = 0; i < q->nx; ++i) gx[i] -= prev->lam[i];
+      for (i = 0; i < IC_NX(q->nx); ++i) gx[i] -= prev->lam[i];
     }
     for (i = 0; i < q->nu; ++i) gu[i] += s->mu[i];
-    for (i = 0; i < q->nx; ++i) gx[i] += s->mu[q->nu + i];
+    for (i = 0; i < IC_NX(q->nx); ++i) gx[i] += s->mu[q->nu + i];
     for (j = 0; j < q->ng; ++j) {
-      ic_real mj = s->mu[q->nu + q->nx + j];
+      ic_real mj = s->mu[q->nu + IC_NX(q->nx) + j];
       for (i = 0; i < q->nu; ++i) gu[i] += q->D[j + i * q->ng] * mj;
-      for (i = 0; i < q->nx; ++i) gx[i] += q->C[j + i * q->ng] * mj;
+      for (i = 0; i < IC_NX(q->nx); ++i) gx[i] += q->C[j + i * q->ng] * mj;
     }
     for (i = 0; i < q->nu; ++i) {
       dual = ic_max(dual, fabs(gu[i]));
       dual_unit = ic_max(dual_unit, fabs(gu[i]) / s->u_unit[i]);
     }
-    for (i = 0; i < q->nx; ++i) {
+    for (i = 0; i < IC_NX(q->nx); ++i) {
       dual = ic_max(dual, fabs(gx[i]));
       dual_unit = ic_max(dual_unit, fabs(gx[i]) / s->x_unit[i]);
     }
@@ -281,7 +281,7 @@ IC_API int ic_sqp_converged(const ic_sqp* sqp) {
 IC_STATIC void ic_qp_dump(const ic_qp* qp, int (*print)(const char* format, ...)) {
   int k, i;
   print("QPDUMP %d\n", qp->N);
-  for (k = 0; k <= qp->N; ++k) print("%d ", qp->stages[k].nx);
+  for (k = 0; k <= qp->N; ++k) print("%d ", IC_NX(qp->stages[k].nx));
   for (k = 0; k <= qp->N; ++k) print("%d ", qp->stages[k].nu);
   for (k = 0; k <= qp->N; ++k) print("%d ", qp->stages[k].ng);
   for (k = 0; k <= qp->N; ++k) {
@@ -289,17 +289,17 @@ IC_STATIC void ic_qp_dump(const ic_qp* qp, int (*print)(const char* format, ...)
     const ic_real* parts[12];
     int sizes[12], p;
     parts[0] = s->R; sizes[0] = s->nu * s->nu;
-    parts[1] = s->S; sizes[1] = s->nu * s->nx;
-    parts[2] = s->Q; sizes[2] = s->nx * s->nx;
+    parts[1] = s->S; sizes[1] = s->nu * IC_NX(s->nx);
+    parts[2] = s->Q; sizes[2] = IC_NX(s->nx) * IC_NX(s->nx);
     parts[3] = s->r; sizes[3] = s->nu;
-    parts[4] = s->q; sizes[4] = s->nx;
-    parts[5] = s->A; sizes[5] = k < qp->N ? s->nxn * s->nx : 0;
+    parts[4] = s->q; sizes[4] = IC_NX(s->nx);
+    parts[5] = s->A; sizes[5] = k < qp->N ? s->nxn * IC_NX(s->nx) : 0;
     parts[6] = s->B; sizes[6] = k < qp->N ? s->nxn * s->nu : 0;
     parts[7] = s->b; sizes[7] = k < qp->N ? s->nxn : 0;
     parts[8] = s->lb; sizes[8] = s->nc;
     parts[9] = s->ub; sizes[9] = s->nc;
     parts[10] = s->D; sizes[10] = s->ng * s->nu;
-    parts[11] = s->C; sizes[11] = s->ng * s->nx;
+    parts[11] = s->C; sizes[11] = s->ng * IC_NX(s->nx);
     for (p = 0; p < 12; ++p) {
       for (i = 0; i < sizes[p]; ++i) print("%.17g ", parts[p][i]);
     }
@@ -318,12 +318,13 @@ IC_STATIC ic_real ic_sqp_curvature(const ic_sqp* sqp, ic_real* diagonal) {
     const ic_qp_stage* q = &sqp->qp.stages[k];
     ic_real* t = sqp->qp.stages[k].wrk;  /* [R S; S' Q] [du; dx] */
     ic_gemv_n(q->nu, q->nu, 1.0, q->R, q->nu, q->u, 0.0, t);
-    ic_gemv_n(q->nu, q->nx, 1.0, q->S, q->nu, q->x, 1.0, t);
-    ic_gemv_t(q->nu, q->nx, 1.0, q->S, q->nu, q->u, 0.0, t + q->nu);
-    ic_gemv_n(q->nx, q->nx, 1.0, q->Q, q->nx, q->x, 1.0, t + q->nu);
-    c += ic_dot(q->nu, q->u, t) + ic_dot(q->nx, q->x, t + q->nu);
+    ic_gemv_n(q->nu, IC_NX(q->nx), 1.0, q->S, q->nu, q->x, 1.0, t);
+    ic_gemv_t(q->nu, IC_NX(q->nx), 1.0, q->S, q->nu, q->u, 0.0, t + q->nu);
+    ic_gemv_n(IC_NX(q->nx), IC_NX(q->nx), 1.0, q->Q, IC_NX(q->nx), q->x, 1.0, t + q->nu);
+    c += ic_dot(q->nu, q->u, t) + ic_dot(IC_NX(q->nx), q->x, t + q->nu);
     for (i = 0; i < q->nu; ++i) *diagonal += fabs(q->R[i + i * q->nu]) * q->u[i] * q->u[i];
-    for (i = 0; i < q->nx; ++i) *diagonal += fabs(q->Q[i + i * q->nx]) * q->x[i] * q->x[i];
+    for (i = 0; i < IC_NX(q->nx); ++i)
+      *diagonal += fabs(q->Q[i + i * IC_NX(q->nx)]) * q->x[i] * q->x[i];
   }
   return c;
 }
@@ -335,7 +336,7 @@ IC_STATIC void ic_sqp_elastic(ic_sqp* sqp, ic_real weight) {
   for (k = 0; k <= sqp->N; ++k) {
     ic_qp_stage* q = &sqp->qp.stages[k];
     for (c = 0; c < q->nc; ++c) {
-      int pinned = k == 0 && c < q->nu + q->nx && q->lb[c] == q->ub[c];
+      int pinned = k == 0 && c < q->nu + IC_NX(q->nx) && q->lb[c] == q->ub[c];
       q->soft[c] = c < q->nu || pinned ? 0.0 : weight;
     }
   }
@@ -347,7 +348,7 @@ IC_STATIC void ic_sqp_shift_hessian(ic_sqp* sqp, ic_real delta) {
   for (k = 0; k <= sqp->N; ++k) {
     ic_qp_stage* q = &sqp->qp.stages[k];
     for (i = 0; i < q->nu; ++i) q->R[i + i * q->nu] += delta;
-    for (i = 0; i < q->nx; ++i) q->Q[i + i * q->nx] += delta;
+    for (i = 0; i < IC_NX(q->nx); ++i) q->Q[i + i * IC_NX(q->nx)] += delta;
   }
 }
 
@@ -431,7 +432,7 @@ IC_STATIC ic_real ic_sqp_infeasibility(const ic_sqp* sqp, int trial, ic_real* co
       for (i = 0; i < q->nxn; ++i) theta += fabs(F[i] - xn[i]);
     }
     for (i = 0; i < q->ng; ++i) theta += ic_violation(g[i], s->lg[i], s->ug[i]);
-    for (i = 0; i < q->nx; ++i) theta += ic_violation(x[i], s->lbx[i], s->ubx[i]);
+    for (i = 0; i < IC_NX(q->nx); ++i) theta += ic_violation(x[i], s->lbx[i], s->ubx[i]);
   }
   *cost = f;
   return theta;
@@ -445,7 +446,7 @@ IC_STATIC int ic_sqp_evaluate_trial(ic_sqp* sqp, ic_real alpha) {
     ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
     for (i = 0; i < q->nu; ++i) s->u_try[i] = s->u[i] + alpha * q->u[i];
-    for (i = 0; i < q->nx; ++i) s->x_try[i] = s->x[i] + alpha * q->x[i];
+    for (i = 0; i < IC_NX(q->nx); ++i) s->x_try[i] = s->x[i] + alpha * q->x[i];
   }
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
@@ -465,7 +466,7 @@ IC_STATIC void ic_sqp_accept(ic_sqp* sqp, ic_real alpha) {
     ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
     ic_copy(q->nu, s->u_try, s->u);
-    ic_copy(q->nx, s->x_try, s->x);
+    ic_copy(IC_NX(q->nx), s->x_try, s->x);
     if (sqp->elastic) {
       ic_fill(q->nxn, 0.0, s->lam);
       ic_fill(q->nc, 0.0, s->mu);
@@ -491,9 +492,9 @@ IC_STATIC void ic_sqp_keep_step(ic_sqp* sqp, int keep) {
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
-    ic_keep(q->nx, q->x, s->dx0, keep);
+    ic_keep(IC_NX(q->nx), q->x, s->dx0, keep);
     ic_keep(q->nu, q->u, s->du0, keep);
-    ic_keep(q->nx, q->lam, s->lam0, keep);
+    ic_keep(IC_NX(q->nx), q->lam, s->lam0, keep);
     ic_keep(q->nc, q->mu, s->mu0, keep);
   }
 }
@@ -505,13 +506,13 @@ IC_STATIC void ic_sqp_keep_reference(ic_sqp* sqp, int keep) {
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
-    ic_keep(q->nx, s->x, s->x_ref, keep);
+    ic_keep(IC_NX(q->nx), s->x, s->x_ref, keep);
     ic_keep(q->nu, s->u, s->u_ref, keep);
     ic_keep(q->nxn, s->lam, s->lam_ref, keep);
     ic_keep(q->nc, s->mu, s->mu_ref, keep);
-    ic_keep(q->nx, q->x, s->dx_ref, keep);
+    ic_keep(IC_NX(q->nx), q->x, s->dx_ref, keep);
     ic_keep(q->nu, q->u, s->du_ref, keep);
-    ic_keep(q->nx, q->lam, s->lam_qp_ref, keep);
+    ic_keep(IC_NX(q->nx), q->lam, s->lam_qp_ref, keep);
     ic_keep(q->nc, q->mu, s->mu_qp_ref, keep);
   }
 }
@@ -530,16 +531,16 @@ IC_STATIC int ic_sqp_correction_qp(ic_sqp* sqp) {
       ic_qp_stage* qn = &sqp->qp.stages[k + 1];
       const ic_sqp_stage* n = &sqp->stages[k + 1];
       /* c(w + d) - J d, with c = F - x_next and J d = A dx + B du - dx_next */
-      ic_gemv_n(q->nxn, q->nx, 1.0, q->A, q->nxn, q->x, 0.0, Jd);
+      ic_gemv_n(q->nxn, IC_NX(q->nx), 1.0, q->A, q->nxn, q->x, 0.0, Jd);
       ic_gemv_n(q->nxn, q->nu, 1.0, q->B, q->nxn, q->u, 1.0, Jd);
       for (i = 0; i < q->nxn; ++i) q->b[i] = s->F_try[i] - n->x_try[i] - (Jd[i] - qn->x[i]);
     }
-    ic_gemv_n(q->ng, q->nx, 1.0, q->C, q->ng, q->x, 0.0, Jd);
+    ic_gemv_n(q->ng, IC_NX(q->nx), 1.0, q->C, q->ng, q->x, 0.0, Jd);
     ic_gemv_n(q->ng, q->nu, 1.0, q->D, q->ng, q->u, 1.0, Jd);
     for (i = 0; i < q->ng; ++i) {
       ic_real g = s->g_try[i] - Jd[i];
-      q->lb[q->nu + q->nx + i] = s->lg[i] - g;
-      q->ub[q->nu + q->nx + i] = s->lg[i] == s->ug[i] ? s->lg[i] - g : s->ug[i] - g;
+      q->lb[q->nu + IC_NX(q->nx) + i] = s->lg[i] - g;
+      q->ub[q->nu + IC_NX(q->nx) + i] = s->lg[i] == s->ug[i] ? s->lg[i] - g : s->ug[i] - g;
     }
   }
   status = ic_qp_solve(&sqp->qp, 1);
@@ -626,7 +627,7 @@ IC_STATIC ic_real ic_sqp_slope(ic_sqp* sqp) {
   ic_real slope = 0.0;
   for (k = 0; k <= sqp->N; ++k) {
     const ic_qp_stage* q = &sqp->qp.stages[k];
-    slope += ic_dot(q->nu, q->r, q->u) + ic_dot(q->nx, q->q, q->x);
+    slope += ic_dot(q->nu, q->r, q->u) + ic_dot(IC_NX(q->nx), q->q, q->x);
     if (k < sqp->N) sqp->multiplier_max = ic_max(sqp->multiplier_max,
                                                ic_norm_inf(q->nxn, sqp->qp.stages[k + 1].lam));
     sqp->multiplier_max = ic_max(sqp->multiplier_max, ic_norm_inf(q->nc, q->mu));
@@ -785,7 +786,7 @@ IC_API void ic_sqp_keep_good(ic_sqp* sqp) {
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
-    ic_copy(q->nx, s->x, s->x_good);
+    ic_copy(IC_NX(q->nx), s->x, s->x_good);
     ic_copy(q->nu, s->u, s->u_good);
     ic_copy(q->nxn, s->lam, s->lam_good);
     ic_copy(q->nc, s->mu, s->mu_good);
@@ -801,7 +802,7 @@ IC_API int ic_sqp_recover(ic_sqp* sqp) {
   for (k = 0; k <= sqp->N; ++k) {
     ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
-    ic_copy(q->nx, s->x_good, s->x);
+    ic_copy(IC_NX(q->nx), s->x_good, s->x);
     ic_copy(q->nu, s->u_good, s->u);
     ic_copy(q->nxn, s->lam_good, s->lam);
     ic_copy(q->nc, s->mu_good, s->mu);
@@ -818,7 +819,7 @@ IC_API void ic_sqp_shift(ic_sqp* sqp) {
     const ic_sqp_stage* n = &sqp->stages[k + 1];
     const ic_qp_stage* q = &sqp->qp.stages[k];
     const ic_qp_stage* qn = &sqp->qp.stages[k + 1];
-    if (q->nx == qn->nx) ic_copy(q->nx, n->x, s->x);
+    if (IC_NX(q->nx) == IC_NX(qn->nx)) ic_copy(IC_NX(q->nx), n->x, s->x);
     if (q->nu == qn->nu) ic_copy(q->nu, n->u, s->u);
     if (q->nxn == qn->nxn && k + 1 < sqp->N) ic_copy(q->nxn, n->lam, s->lam);
     if (q->nc == qn->nc) ic_copy(q->nc, n->mu, s->mu);
@@ -857,7 +858,7 @@ IC_STATIC int ic_sqp_simulate_trial(ic_sqp* sqp, ic_real alpha) {
     ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
     for (i = 0; i < q->nu; ++i) s->u_try[i] = s->u[i] + alpha * q->u[i];
-    if (k == 0) for (i = 0; i < q->nx; ++i) s->x_try[i] = s->x[i] + alpha * q->x[i];
+    if (k == 0) for (i = 0; i < IC_NX(q->nx); ++i) s->x_try[i] = s->x[i] + alpha * q->x[i];
     if (o->eval(o->ctx, k, s->x_try, s->u_try, s->ps, s->F_try, &s->l_try, s->g_try))
       return IC_SQP_ERROR;
     s->l_try *= sqp->objective_scale;
@@ -880,16 +881,16 @@ IC_STATIC int ic_sqp_restoration_qp(ic_sqp* sqp, ic_real zeta) {
     ic_sqp_stage* s = &sqp->stages[k];
     ic_qp_stage* q = &sqp->qp.stages[k];
     ic_fill(q->nu * q->nu, 0.0, q->R);
-    ic_fill(q->nu * q->nx, 0.0, q->S);
-    ic_fill(q->nx * q->nx, 0.0, q->Q);
+    ic_fill(q->nu * IC_NX(q->nx), 0.0, q->S);
+    ic_fill(IC_NX(q->nx) * IC_NX(q->nx), 0.0, q->Q);
     for (i = 0; i < q->nu; ++i) {
       ic_real d = 1.0 / ic_max(1.0, fabs(s->u_ref[i]));
       q->R[i + i * q->nu] = zeta * d * d;
       q->r[i] = zeta * d * d * (s->u[i] - s->u_ref[i]);
     }
-    for (i = 0; i < q->nx; ++i) {
+    for (i = 0; i < IC_NX(q->nx); ++i) {
       ic_real d = 1.0 / ic_max(1.0, fabs(s->x_ref[i]));
-      q->Q[i + i * q->nx] = zeta * d * d;
+      q->Q[i + i * IC_NX(q->nx)] = zeta * d * d;
       q->q[i] = zeta * d * d * (s->x[i] - s->x_ref[i]);
     }
   }
@@ -909,10 +910,10 @@ IC_STATIC ic_real ic_sqp_linear_violation(const ic_sqp* sqp) {
   for (k = 0; k <= sqp->N; ++k) {
     const ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
-    for (i = 0; i < q->nx; ++i)
+    for (i = 0; i < IC_NX(q->nx); ++i)
       theta += ic_violation(s->x[i] + q->x[i], s->lbx[i], s->ubx[i]);
     for (i = 0; i < q->ng; ++i) {
-      ic_real v = s->g[i] + ic_entry_value(q, q->nu + q->nx + i, q->u, q->x);
+      ic_real v = s->g[i] + ic_entry_value(q, q->nu + IC_NX(q->nx) + i, q->u, q->x);
       theta += ic_violation(v, s->lg[i], s->ug[i]);
     }
   }
@@ -932,7 +933,7 @@ IC_STATIC ic_real ic_sqp_proximity(const ic_sqp* sqp, int trial, ic_real zeta) {
       ic_real d = (u[i] - s->u_ref[i]) / ic_max(1.0, fabs(s->u_ref[i]));
       sum += d * d;
     }
-    for (i = 0; i < q->nx; ++i) {
+    for (i = 0; i < IC_NX(q->nx); ++i) {
       ic_real d = (x[i] - s->x_ref[i]) / ic_max(1.0, fabs(s->x_ref[i]));
       sum += d * d;
     }
@@ -947,7 +948,7 @@ IC_STATIC void ic_sqp_move_to_trial(ic_sqp* sqp) {
     ic_sqp_stage* s = &sqp->stages[k];
     const ic_qp_stage* q = &sqp->qp.stages[k];
     ic_copy(q->nu, s->u_try, s->u);
-    ic_copy(q->nx, s->x_try, s->x);
+    ic_copy(IC_NX(q->nx), s->x_try, s->x);
   }
 }
 
@@ -978,7 +979,7 @@ IC_STATIC int ic_sqp_restoration(ic_sqp* sqp, ic_real start) {
   /* the simulation from the iterate's controls: the QP's step set to zero */
   for (k = 0; k <= sqp->N; ++k) {
     ic_fill(sqp->qp.stages[k].nu, 0.0, sqp->qp.stages[k].u);
-    ic_fill(sqp->qp.stages[k].nx, 0.0, sqp->qp.stages[k].x);
+    ic_fill(IC_NX(sqp->qp.stages[k].nx), 0.0, sqp->qp.stages[k].x);
   }
   if ((status = ic_sqp_simulate_trial(sqp, 0.0)) == IC_SQP_SOLVED) {
     ic_real phi_try, theta_try = ic_sqp_infeasibility(sqp, 1, &phi_try);
@@ -1089,7 +1090,7 @@ IC_STATIC void ic_sqp_scale_objective(ic_sqp* sqp) {
   ic_real largest = 0.0, scale;
   for (k = 0; k <= sqp->N; ++k) {
     const ic_qp_stage* q = &sqp->qp.stages[k];
-    largest = ic_max(largest, ic_max(ic_norm_inf(q->nu, q->r), ic_norm_inf(q->nx, q->q)));
+    largest = ic_max(largest, ic_max(ic_norm_inf(q->nu, q->r), ic_norm_inf(IC_NX(q->nx), q->q)));
   }
   scale = largest > 100.0 && largest < IC_INF ? 100.0 / largest : 1.0;
   if (scale == 1.0) return;
@@ -1099,7 +1100,7 @@ IC_STATIC void ic_sqp_scale_objective(ic_sqp* sqp) {
     ic_qp_stage* q = &sqp->qp.stages[k];
     s->l *= scale;
     ic_scale(q->nu, scale, q->r);
-    ic_scale(q->nx, scale, q->q);
+    ic_scale(IC_NX(q->nx), scale, q->q);
   }
   ic_sqp_scale_multipliers(sqp, scale);
   ic_sqp_residuals(sqp);
@@ -1112,7 +1113,7 @@ IC_STATIC int ic_sqp_start(ic_sqp* sqp, const ic_real* p) {
   for (k = 0; k <= sqp->N; ++k) {
     const ic_qp_stage* q = &sqp->qp.stages[k];
     const ic_sqp_stage* s = &sqp->stages[k];
-    if (!ic_all_finite(q->nx, s->x) || !ic_all_finite(q->nu, s->u) ||
+    if (!ic_all_finite(IC_NX(q->nx), s->x) || !ic_all_finite(q->nu, s->u) ||
         !ic_all_finite(q->nxn, s->lam) || !ic_all_finite(q->nc, s->mu)) {
       return IC_SQP_NOT_FINITE;
     }

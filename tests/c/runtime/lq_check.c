@@ -35,11 +35,9 @@ int main(void) {
   for (k = 0; k <= N; ++k) nx[k] = (int)read_number();
   for (k = 0; k <= N; ++k) nu[k] = (int)read_number();
   for (k = 0; k <= N; ++k) ne[k] = (int)read_number();
-  if (ic_lq_setup(&lq, N, nx, nu, ne_max, stages, &arena) != 0) {
-    printf("status setup\n");
-    return 1;
-  }
-  for (k = 0; k <= N; ++k) {
+  status = ic_lq_setup(&lq, N, nx, nu, ne_max, stages, &arena);
+  if (status != 0) printf("status setup\n");
+  for (k = 0; k <= N && status == 0; ++k) {
     ic_lq_stage* s = &stages[k];
     read_into(s->R, s->nu * s->nu);
     read_into(s->S, s->nu * s->nx);
@@ -58,9 +56,13 @@ int main(void) {
       s->e[i] = read_number();
     }
   }
-  status = ic_lq_factor(&lq);
-  if (status == IC_OK) status = ic_lq_solve(&lq);
-  printf("status %d\n", status);
+  if (status == 0) {
+    status = ic_lq_factor(&lq);
+    if (status == IC_OK) status = ic_lq_solve(&lq);
+    printf("status %d\n", status);
+  } else {
+    status = -1;  /* the setup's refusal, printed above */
+  }
   if (status == IC_OK) {
     for (k = 0; k <= N; ++k) {
       print_vector("u", stages[k].u, stages[k].nu);
@@ -75,5 +77,5 @@ int main(void) {
   free(stages);
   free(arena.d);
   free(arena.i);
-  return 0;
+  return status == -1;
 }
