@@ -26,7 +26,8 @@ def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 
 def entries(cache: Path) -> list[str]:
-    return sorted(p.name for p in cache.iterdir() if p.is_dir() and not p.name.startswith("."))
+    """The compiled solvers (a folder beside its .json), not the templates' folder."""
+    return sorted(p.stem for p in cache.glob("*.json") if p.with_suffix("").is_dir())
 
 
 def solve(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
@@ -120,6 +121,29 @@ def test_two_builds_into_one_folder_at_once_take_turns(tmp_path: Path) -> None:
     assert [p.returncode for p in both] == [0, 0], [err for _, err in results]
     assert (out / "manifest.json").is_file()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no staging left
+
+
+def exported_sources(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in folder.iterdir() if p.suffix in (".c", ".h")}
+
+
+def test_the_templates_are_compiled_once_and_render_the_same(tmp_path: Path) -> None:
+    """Jinja's compiled templates are kept in the cache: a second build loads them (not one
+    rewritten), and the C they write is the C of templates compiled afresh, which is what a
+    build does where the cache cannot be written (IMPACTC_CACHE a file)."""
+    cache, blocked = tmp_path / "cache", tmp_path / "blocked"
+    blocked.write_text("not a folder")
+    builds = {}
+    for name, root in (("first", cache), ("second", cache), ("uncached", blocked)):
+        result = run_process("build", str(MOTOR), "--no-compile", "-o", str(tmp_path / name),
+                             env={"IMPACTC_CACHE": str(root)})
+        assert result.returncode == 0, result.stderr
+        if name == "first":
+            compiled = {p.name: p.stat().st_mtime_ns for p in (cache / "templates").iterdir()}
+            assert compiled and all(n.endswith(".cache") for n in compiled)
+        builds[name] = exported_sources(tmp_path / name)
+    assert {p.name: p.stat().st_mtime_ns for p in (cache / "templates").iterdir()} == compiled
+    assert builds["first"] and builds["first"] == builds["second"] == builds["uncached"]
 
 
 def test_the_tests_cache_is_not_the_users() -> None:

@@ -16,6 +16,7 @@ from impactc.export.c_literals import c_double, c_ints, c_numbers, c_strings
 from impactc.export.codegen import GeneratedCode
 from impactc.export.fmu import FMI2_STUBS, FMI3_STUBS, fmi_versions, fmu_view
 from impactc.export.simulink import sfunction_view, slx_blocks, write_slx
+from impactc.export.user_cache import cache_root
 from impactc.frontend.problem import U_PREV
 from impactc.registries import POOLS, TARGETS
 from impactc.transcription.nlp import Nlp
@@ -29,7 +30,20 @@ def environment(backend_templates: Path = TEMPLATES) -> jinja2.Environment:
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader([str(f) for f in folders]),
         undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
-        keep_trailing_newline=True, autoescape=False)
+        keep_trailing_newline=True, autoescape=False, bytecode_cache=_compiled_templates())
+
+
+def _compiled_templates() -> jinja2.BytecodeCache | None:
+    """The templates compiled to Python once, not in every build (it was a quarter of the cart
+    pendulum's build in Python): Jinja keys each by its source's checksum, so an edited
+    template is compiled anew. None where the cache folder cannot be made: compiled each
+    time, as before."""
+    folder = cache_root() / "templates"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return jinja2.FileSystemBytecodeCache(str(folder))
 
 
 def _write_slx(view: dict[str, Any], directory: Path) -> Path:

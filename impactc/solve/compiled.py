@@ -32,6 +32,7 @@ from impactc.errors import EnvironmentProblem
 from impactc.export.build import build, file_lock
 from impactc.export.fingerprint import code_hash, compiler_identity
 from impactc.export.render import class_name
+from impactc.export.user_cache import cache_root
 from impactc.transcription.nlp import Nlp
 
 # the C API's status codes (see the exported header) as the solver's own status
@@ -42,14 +43,6 @@ C_STATUS = {0: "solved", 1: "Maximum_Iterations_Exceeded", 2: "not_finite",
 # the options that change the generated C; every other option is set at run time
 STRUCTURAL_OPTIONS = ("hessian",)
 DEFAULT_LIMIT_MB = 512
-
-
-def cache_root() -> Path:
-    configured = os.environ.get("IMPACTC_CACHE")
-    if configured:
-        return Path(configured)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "impactc"
 
 
 def cache_key(nlp: Nlp) -> str:
