@@ -6,16 +6,23 @@ solver gets  min 1/2 w'Hw + c'w  s.t.  lbg <= A w + g0 <= ubg,  lbw <= w <= ubw.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
-from scipy import sparse
 
 from impactc.transcription.nlp import Nlp
 
+if TYPE_CHECKING:
+    from scipy import sparse
+
+
+# scipy is imported where a QP is solved here, not when the module is: every command imports
+# it through the solver's registry, and scipy.sparse was a quarter of a build's imports
+
 
 def _csc(matrix: ca.DM) -> sparse.csc_matrix:
+    from scipy import sparse
     sp = matrix.sparsity()
     return sparse.csc_matrix((np.array(matrix.nonzeros()), sp.row(), sp.colind()),
                              shape=matrix.shape)
@@ -56,6 +63,7 @@ class ClarabelBackend:
     def solve(self, w0: np.ndarray, p: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
               lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, float, str, int]:
         import clarabel
+        from scipy import sparse
         P, _, c, A, g0, f0 = self.data.at(p, self.n)
         identity = sparse.identity(self.n, format="csc")
         rows = sparse.vstack([A, identity], format="csc")
