@@ -287,35 +287,37 @@ def scaling(rows: list[Row]) -> list[str]:
 CLOSING = [
     "What would close the missed targets, from the profile below and this round's trials:",
     "",
-    "- the chain: by the solver's own timers its derivatives are two thirds of a step (890 of "
-    "1,330 us in a loaded run; a typical step is one Gauss-Newton Hessian, the cost's own "
-    "through RK4's 8 nodes, 31,568 instructions a stage, and one Jacobian, 12,895), the QP a "
-    "quarter. Tried this round, no gain: dense kernels with 4 % fewer instructions (a "
-    "four-column A x, a dot-product A'B for short inner indices: the same time), J'HJ at the "
-    "grid point alone as the Gauss-Newton Hessian (nearly free, but 1.11 SQP iterations a "
-    "step against 0.78 and 5 failed steps of 300), other orders of the exact Hessian (jacobian "
-    "of the gradient, symmetric, lower triangle: 50,701 to 54,244 against 50,809). Left: the "
-    "Jacobian and the Gauss-Newton products in one function sharing RK4's sensitivities, a "
-    "square-root Riccati, partial condensing;",
-    "- the motor (tiny stages): loops sized at run time around 2 x 2 blocks, the residual test "
-    "and the QP's self-check; kernels specialized to the stage sizes at compile time would "
-    "remove most of the first;",
-    "- the builds and the generated C: the API and runtime's translation unit takes 3.0 s at "
-    "-O2 alone (register allocation and the loop passes over 140 kB of runtime, whatever the "
-    "flags), CasADi's generated file 2.1 s at -O1 beside it (make -j2), Python 1 s. This "
-    "round: the classes' derivatives built once per export (the chain's Python 8.2 s -> 4.1 "
-    "s) and large generated functions in two files compiled side by side (its compile 38 s "
-    "-> 25 s); its exact Hessian alone, one function of 50,809 instructions, takes 30 s at -O1 "
-    "(90 % register allocation; no GCC flag, nor CasADi's avoid_stack, changes that), so the "
-    "chain's build is that function's. An MX integrator of calls to the model made a larger "
-    "file (302 kB against 263 kB, slower to compile); the runtime compiled once per machine "
-    "is what is left for the cart pendulum;",
+    "- the chain: by the solver's own timers its derivatives are two thirds of a step, the QP "
+    "a quarter; a typical step is one Gauss-Newton Hessian and one Jacobian (12,895 "
+    "instructions a stage). This round the Gauss-Newton Hessian of its integral is J'HJ summed "
+    "over RK4's steps by Simpson's rule (20,155 instructions a stage, where J'HJ at RK4's 8 "
+    "nodes took 31,568; its transient, steps 23 to 45, takes 2 SQP iterations where it took "
+    "1), and the runtime's loops over the states have their length at compile time (-1 % "
+    "instructions: at 15 states the blocks were already register-blocked). Left: the Jacobian "
+    "and the Gauss-Newton products in one function sharing RK4's sensitivities, a square-root "
+    "Riccati, partial condensing;",
+    "- the motor (tiny stages): this round the runtime is compiled for the problem's number of "
+    "states (the loops over 2 states unrolled: -15 % instructions over the closed loop); left, "
+    "from the profile below: the residual test and the QP's self-check, and the dense kernels' "
+    "calls around 2 x 2 blocks;",
+    "- the builds and the generated C: the API and runtime's translation unit takes 3.0-3.5 s "
+    "at -O2 alone (spread over GCC's passes, whatever the flags; at -O1 1.7 s, but the cart "
+    "pendulum's loop compiled at -O1 runs 11 % slower than at -O2), CasADi's generated file "
+    "2.1 s at -O1 beside it (make -j2), "
+    "Python 1 s (this round: the templates compiled once into the user's cache, scipy not "
+    "imported by a build: about -0.35 s). The chain's exact Hessian, one function of 50,809 "
+    "instructions, takes 26-28 s at -O1, so the chain's build is that function's. Tried this "
+    "round: CasADi's own forward-over-adjoint Hessian through an MX integrator that calls the "
+    "model (the classes built in MX): 754 kB and 11-12 s at -O1 against 1.19 MB and 26-28 s, "
+    "but 173-190 us a call against 18-26 us (the same entries), 7-10 times slower where the "
+    "exact Hessian runs; a hand-written sweep (S'HS at RK4's 8 nodes) would still take some "
+    "240,000 flops a stage. For the cart pendulum that Hessian is larger than the symbolic one "
+    "(217 kB against 150 kB). What is left: the runtime compiled once per machine (its "
+    "functions then need names of their own per controller);",
     "- the worst RTI step: the cart pendulum's transient QPs where the force and position "
-    "bounds join at once were inconsistent and fell back to the interior point (17 and 18 QP "
-    "iterations); this round the active set takes such an update back, its controls' joins "
-    "first, and the worst warm step takes 10. Tried, no gain: the interior point warm-started "
-    "from the active set's point (12 iterations against 14), a crossover to the active set "
-    "before the interior point's tolerance (its set was wrong: more iterations);",
+    "bounds join at once were inconsistent and fell back to the interior point; the active set "
+    "takes such an update back, its controls' joins first, and the worst warm step takes 10 "
+    "QP iterations;",
     "- the cart pendulum at N 200: the cost per QP iteration is linear (see above), but in the "
     "transient a hot solve's Gauss-Newton iteration adds SQP iterations and the QP iterations "
     "per step grow.",
