@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from c_programs import C_TESTS, SANITIZE, STRICT, loop_program, parse_loop, program_for, sh
+from c_programs import C_TESTS, SANITIZE, STRICT, beside, loop_program, parse_loop, program_for, sh
 
+from impactc.export.backends.impactc_sqp import class_functions
 from impactc.export.build import build
 from impactc.frontend.overrides import Overrides
 from impactc.frontend.problem import SolverConfig
@@ -28,16 +29,22 @@ pytestmark = [pytest.mark.c,
               pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
 
 # the problems the qrqp export fails on (max_iter, another local optimum, a stall), and two
-# of the originals; rti: the motor in real-time iterations; tight: to ipopt's tolerance
+# of the originals; rti: the motor in real-time iterations; tight: to ipopt's tolerance; gn:
+# the Gauss-Newton Hessian throughout
 TIGHT = {"options": {"tol_stationarity": 1e-10, "tol_feasibility": 1e-10,
                      "tol_complementarity": 1e-10, "qp_tol": 1e-12}}
 BUILDS = {"motor": {}, "cart_pendulum": {}, "cart_pendulum_mpc": {}, "obstacle": {},
           "swingup": {}, "race_car": {}, "motor_rti": {"options": {"rti": True}},
-          "motor_tight": TIGHT, "cart_pendulum_tight": TIGHT}
+          "motor_tight": TIGHT, "cart_pendulum_tight": TIGHT,
+          "cart_pendulum_gn": {"options": {"hessian": "gauss_newton"}}}
+
+
+def problem_of(name: str) -> str:
+    return name.removesuffix("_rti").removesuffix("_tight").removesuffix("_gn")
 
 
 def nlp_for(name: str, **extra):
-    problem = name.removesuffix("_rti").removesuffix("_tight")
+    problem = problem_of(name)
     options = BUILDS.get(name, {}).get("options", {})
     return compile_nlp(ROOT / "problems" / f"{problem}.yaml",
                        Overrides(solver="impactc_sqp", solver_options=options, **extra))
@@ -51,7 +58,7 @@ class Folders(dict):
         self.builds = builds
 
     def __missing__(self, name: str) -> Path:
-        problem = name.removesuffix("_rti").removesuffix("_tight")
+        problem = problem_of(name)
         if name == problem:  # the file as it is: the build other modules share
             folder = self.builds.of(name, f"impactc_sqp-{name}", solver="impactc_sqp")
         else:
@@ -124,6 +131,44 @@ def test_the_runtime_is_compiled_for_the_problems_number_of_states(
     CasADi above hold for the runtime sized at compile time; tests/test_runtime.py holds it
     with sizes at run time."""
     assert f"#define IC_FIXED_NX {nx}\n" in (folders[name] / f"{name}.c").read_text()
+
+
+@pytest.mark.sanitize
+@pytest.mark.parametrize("name", ["cart_pendulum", "cart_pendulum_gn"])
+def test_the_kept_gauss_newton_hessian_is_the_functions_where_it_was_made(
+        name: str, folders: dict[str, Path]) -> None:
+    """The cart pendulum's jac gives the Gauss-Newton Hessian too, which the glue keeps: the
+    SQP's Gauss-Newton Hessian (hessian_gn with auto, hessian with gauss_newton) is then the
+    generated Hessian function's at the kept point, and where x, u or an entry it reads
+    differ (tests/c/kept_gauss_newton.c, under the sanitizers)."""
+    folder = folders[name]
+    exe = beside(folder, "kept_gauss_newton")
+    sh(["cc", *STRICT, *SANITIZE, "-DPREFIX=cart_pendulum", '-DSOURCE="cart_pendulum.c"',
+        f"-I{folder}", "-o", str(exe), str(C_TESTS / "kept_gauss_newton.c"),
+        *[str(p) for p in sorted(folder.glob("cart_pendulum_casadi*.o"))], "-lm"], folder)
+    assert sh([str(exe)], folder) == "ok\n"
+
+
+@pytest.mark.parametrize("name, kept", [("motor", False), ("cart_pendulum", True),
+                                        ("chain", True)])
+def test_the_jacobians_give_the_gauss_newton_hessian_where_that_saves(name: str,
+                                                                      kept: bool) -> None:
+    """In one function with the Jacobians where that saves GN_SAVING instructions a call (the
+    chain's and the cart pendulum's integrators), apart where it does not (the motor's): its
+    Hessian the Gauss-Newton function's at sigma 1, its Jacobians the plain ones'."""
+    nlp = nlp_for(name)
+    c = nlp.stages.classes[nlp.stages.class_of[1]]
+    functions, plain = class_functions(c, "auto"), class_functions(c, "exact")
+    jac = functions["jac"]
+    assert (jac.n_out() == 12) is kept
+    rng = np.random.default_rng(3)
+    point = [rng.uniform(0.2, 0.8, jac.size1_in(i)) for i in range(3)]
+    for got, want in zip(jac(*point), plain["jac"](*point), strict=False):
+        np.testing.assert_allclose(np.array(got), np.array(want), rtol=1e-12, atol=1e-12)
+    if kept:
+        gn = functions["hess_gn"](*point, np.zeros(c.nx_next), np.zeros(c.ng), 1.0)
+        for got, want in zip(jac(*point)[9:], gn, strict=True):
+            np.testing.assert_allclose(np.array(got), np.array(want), rtol=1e-12, atol=1e-12)
 
 
 def test_no_heap_use_while_solving(folders: dict[str, Path]) -> None:

@@ -2,7 +2,9 @@
 form. CasADi generates, once per stage class, the class's functions and their derivatives:
 
     eval_<f>   (x, u, ps) -> (F, l, g)                                   the line search
-    jac_<f>    (x, u, ps) -> (F, dF/dx, dF/du, l, dl/dx, dl/du, g, dg/dx, dg/du)
+    jac_<f>    (x, u, ps) -> (F, dF/dx, dF/du, l, dl/dx, dl/du, g, dg/dx, dg/du), and the
+               Gauss-Newton Hessian at sigma 1 where computing it with them saves work
+               (_with_gauss_newton: the glue keeps it for the next iteration at that point)
     hess_<f>   (x, u, ps, lam, mu, sigma) -> the Hessian of sigma l + lam'F + mu'g (xx, ux, uu),
                or with `hessian: gauss_newton` of sigma l alone (the Gauss-Newton Hessian
                of an objective that is a sum of squares of x and u, as in tracking MPC);
@@ -121,6 +123,10 @@ def _symbols(c: StageClass) -> tuple[Any, ...]:
 # subtrees (RK4's stages in its Hessian), which it computes once
 CSE = {"cse": True}
 
+# the outputs of a jac function, and of one that gives the Gauss-Newton Hessian too
+JAC_OUTPUTS = ["F", "A", "B", "l", "lx", "lu", "g", "Gx", "Gu"]
+GN_OUTPUTS = ["Hxx", "Hux", "Huu"]
+
 
 def class_functions(c: StageClass, mode: str = "exact") -> dict[str, ca.Function]:
     """The class's eval, jac, hess (and in the auto mode hess_gn) and bounds functions (named
@@ -159,14 +165,38 @@ def class_functions(c: StageClass, mode: str = "exact") -> dict[str, ca.Function
     out = {
         "eval": ca.Function("eval", [x, u, ps], [F, cost, g], ["x", "u", "ps"],
                             ["F", "l", "g"], CSE),
-        "jac": ca.Function("jacobians", [x, u, ps], jac, ["x", "u", "ps"],
-                           ["F", "A", "B", "l", "lx", "lu", "g", "Gx", "Gu"], CSE),
+        "jac": ca.Function("jacobians", [x, u, ps], jac, ["x", "u", "ps"], JAC_OUTPUTS, CSE),
         "hess": hessian(mode != "gauss_newton"),
         "bounds": c.bounds,
     }
     if mode == "auto":
         out["hess_gn"] = hessian(False)
+    if mode != "exact":
+        out["jac"] = _with_gauss_newton(out["jac"], out["hess_gn" if mode == "auto" else "hess"],
+                                        x, u, ps, jac)
     return out
+
+
+def _with_gauss_newton(plain: ca.Function, gauss_newton: ca.Function, x: Any, u: Any,
+                       ps: Any, jac: list[Any]) -> ca.Function:
+    """The Jacobians with the Gauss-Newton Hessian at sigma 1 (Hxx, Hux, Huu) in one
+    function, where that saves GN_SAVING instructions a call or more: the two share the
+    integrator's sensitivities. The glue keeps the Hessian for the SQP's next Gauss-Newton
+    iteration at that point, in an MPC loop the next solve's first (an iteration after it
+    takes the exact Hessian: a cold solve of many iterations computes it in vain)."""
+    lam, mu = ca.DM.zeros(gauss_newton.size1_in(3)), ca.DM.zeros(gauss_newton.size1_in(4))
+    blocks = gauss_newton(x, u, ps, lam, mu, 1)
+    both = ca.Function("jacobians", [x, u, ps], [*jac, *blocks], ["x", "u", "ps"],
+                       JAC_OUTPUTS + GN_OUTPUTS, CSE)
+    saved = plain.n_instructions() + gauss_newton.n_instructions() - both.n_instructions()
+    return both if saved >= GN_SAVING else plain
+
+
+# below this saving the copies of the kept Hessian and the larger outputs cost what it saves
+# (callgrind, warm 300-step loops: the motor's +4.9 % with 176 instructions saved a call, the
+# cart pendulum's -2.4 % with 1,162, the chain's -6.6 % with 11,158)
+GN_SAVING = 1000
+
 
 
 # an export asks twice, for the generated code and for the template's view: the last answer
@@ -204,8 +234,10 @@ def _distinct(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
     return [{kind: [f for _, f in fs] for kind, fs in distinct.items()}], uses
 
 
-# the kinds whose outputs keep their sparsity (the bounds are dense: few, and all there)
+# the kinds whose outputs keep their sparsity (the bounds are dense: few, and all there), and
+# each kind's most outputs
 SPARSE_KINDS = ("eval", "jac", "hess")
+PATTERN_WIDTH = {"eval": 3, "jac": len(JAC_OUTPUTS) + len(GN_OUTPUTS), "hess": 3}
 
 
 def functions(nlp: Nlp) -> dict[str, ca.Function]:
@@ -248,6 +280,8 @@ def _patterns(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
                     r, c = sp.get_triplet()
                     index += [int(i + j * sp.size1()) for i, j in zip(r, c, strict=True)]
                     needed += sp.nnz()
+            # a jac without the Gauss-Newton blocks has their rows empty (one table width)
+            entries += ["{ 0, 0, 0 }"] * (PATTERN_WIDTH[kind] - f.n_out())
             rows.append("{ " + ", ".join(entries) + " }")
             room = max(room, needed)
         tables[f"{kind}_patterns"] = ",\n  ".join(rows)
@@ -261,12 +295,34 @@ def _reads(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
     index: list[int] = []
     rows = []
     for f in distinct["jac"]:
-        read = sorted({int(c) for o in range(f.n_out()) for c in f.jac_sparsity(o, 2)
-                       .get_triplet()[1]})
+        read = _read(f)
         rows.append(f"{{ {len(index)}, {len(read)} }}")
         index += read
     return {"jac_reads": ",\n  ".join(rows), "reads_index": c_ints(index),
             "reads_size": max(1, len(index))}
+
+
+def _read(f: ca.Function) -> list[int]:
+    return sorted({int(c) for o in range(f.n_out()) for c in f.jac_sparsity(o, 2)
+                   .get_triplet()[1]})
+
+
+def _kept_gauss_newton(ocp: StageOcp, distinct: dict[str, list[ca.Function]],
+                       uses: list[dict[str, int]]) -> dict[str, Any]:
+    """Which jac functions give the Gauss-Newton Hessian too, and the room each stage of
+    theirs needs to keep it (Q, S, R) and the point it is at (x, u and the entries of ps
+    that the function reads)."""
+    gives = [int(f.n_out() > len(JAC_OUTPUTS)) for f in distinct["jac"]]
+    hessians, points = [0], [0]
+    for k in range(ocp.N + 1):
+        c = ocp.stage(k)
+        f = uses[ocp.class_of[k]]["jac"]
+        keeps = gives[f]
+        hessians.append(hessians[-1] + keeps * (c.nx * c.nx + c.nu * c.nx + c.nu * c.nu))
+        points.append(points[-1] + keeps * (c.nx + c.nu + len(_read(distinct["jac"][f]))))
+    return {"jac_gn": c_ints(gives), "keeps_gn": any(gives), "gn_offset": c_ints(hessians[:-1]),
+            "gn_total": max(1, hessians[-1]), "gn_point_offset": c_ints(points[:-1]),
+            "gn_point_total": max(1, points[-1])}
 
 
 def _fixed_nx(stage_dims: list[tuple[int, ...]]) -> int | None:
@@ -343,7 +399,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "options": {k: c_option(v) for k, v in options.items()},
         "hessian_mode": HESSIAN_MODES[mode],
         "max_iter": int(options["max_iter"]),
-        **_patterns(distinct), **_reads(distinct),
+        **_patterns(distinct), **_reads(distinct), **_kept_gauss_newton(ocp, distinct, uses),
         "runtime_files": list(RUNTIME),
         "solver_manifest": {"name": "impactc_sqp", "options": options,
                             "hessian": mode},
