@@ -288,14 +288,16 @@ CLOSING = [
     "What would close the missed targets, from the profile below and this round's trials:",
     "",
     "- the chain: by the solver's own timers its derivatives are two thirds of a step, the QP "
-    "a quarter; a typical step is one Gauss-Newton Hessian and one Jacobian (12,895 "
-    "instructions a stage). This round the Gauss-Newton Hessian of its integral is J'HJ summed "
-    "over RK4's steps by Simpson's rule (20,155 instructions a stage, where J'HJ at RK4's 8 "
-    "nodes took 31,568; its transient, steps 23 to 45, takes 2 SQP iterations where it took "
-    "1), and the runtime's loops over the states have their length at compile time (-1 % "
-    "instructions: at 15 states the blocks were already register-blocked). Left: the Jacobian "
-    "and the Gauss-Newton products in one function sharing RK4's sensitivities, a square-root "
-    "Riccati, partial condensing;",
+    "a quarter; a typical step is one Gauss-Newton Hessian and one Jacobian. This round the "
+    "Gauss-Newton Hessian of its integral is J'HJ summed over RK4's steps by Simpson's rule "
+    "(20,155 instructions a stage, where J'HJ at RK4's 8 nodes took 31,568; its transient, "
+    "steps 23 to 45, takes 2 SQP iterations where it took 1); the Jacobians and that Hessian "
+    "are one generated function sharing RK4's sensitivities (21,892 instructions against "
+    "12,895 + 20,155), the glue keeping the Hessian for the next solve's first iteration "
+    "(-6.6 % instructions over the 300-step loop); and the runtime's loops over the states "
+    "have their length at compile time (-1 %: at 15 states the blocks were already "
+    "register-blocked). Left: the exact Hessian of the iterations after the first (50,809 "
+    "instructions a stage), a square-root Riccati, partial condensing;",
     "- the motor (tiny stages): this round the runtime is compiled for the problem's number of "
     "states (the loops over 2 states unrolled: -15 % instructions over the closed loop); left, "
     "from the profile below: the residual test and the QP's self-check, and the dense kernels' "
