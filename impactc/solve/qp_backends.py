@@ -13,12 +13,10 @@ import numpy as np
 
 from impactc.transcription.nlp import Nlp
 
+# scipy is imported where a QP is solved here, not when the module is: every command imports
+# it through the solver's registry, and scipy.sparse was a third of a build's imports
 if TYPE_CHECKING:
     from scipy import sparse
-
-
-# scipy is imported where a QP is solved here, not when the module is: every command imports
-# it through the solver's registry, and scipy.sparse was a quarter of a build's imports
 
 
 def _csc(matrix: ca.DM) -> sparse.csc_matrix:

@@ -198,7 +198,6 @@ def _with_gauss_newton(plain: ca.Function, gauss_newton: ca.Function, x: Any, u:
 GN_SAVING = 1000
 
 
-
 # an export asks twice, for the generated code and for the template's view: the last answer
 # is kept (with its stage form, so that the identity test cannot match a new one at the same
 # address), as building the classes' derivatives is most of an export's Python time
@@ -289,13 +288,12 @@ def _patterns(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
             "nonzeros": room}
 
 
-def _reads(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
-    """For every jac function, the entries of ps (its input 2) that its outputs depend on:
+def _reads(reads: list[list[int]]) -> dict[str, Any]:
+    """The tables of the entries of ps (its input 2) that each jac function's outputs depend on:
     a hot solve compares those alone (a stage's ps stacks every parameter, x_current too)."""
     index: list[int] = []
     rows = []
-    for f in distinct["jac"]:
-        read = _read(f)
+    for read in reads:
         rows.append(f"{{ {len(index)}, {len(read)} }}")
         index += read
     return {"jac_reads": ",\n  ".join(rows), "reads_index": c_ints(index),
@@ -303,12 +301,13 @@ def _reads(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
 
 
 def _read(f: ca.Function) -> list[int]:
+    """The entries of ps (input 2) that f's outputs depend on."""
     return sorted({int(c) for o in range(f.n_out()) for c in f.jac_sparsity(o, 2)
                    .get_triplet()[1]})
 
 
 def _kept_gauss_newton(ocp: StageOcp, distinct: dict[str, list[ca.Function]],
-                       uses: list[dict[str, int]]) -> dict[str, Any]:
+                       uses: list[dict[str, int]], reads: list[list[int]]) -> dict[str, Any]:
     """Which jac functions give the Gauss-Newton Hessian too, and the room each stage of
     theirs needs to keep it (Q, S, R) and the point it is at (x, u and the entries of ps
     that the function reads)."""
@@ -319,7 +318,7 @@ def _kept_gauss_newton(ocp: StageOcp, distinct: dict[str, list[ca.Function]],
         f = uses[ocp.class_of[k]]["jac"]
         keeps = gives[f]
         hessians.append(hessians[-1] + keeps * (c.nx * c.nx + c.nu * c.nx + c.nu * c.nu))
-        points.append(points[-1] + keeps * (c.nx + c.nu + len(_read(distinct["jac"][f]))))
+        points.append(points[-1] + keeps * (c.nx + c.nu + len(reads[f])))
     return {"jac_gn": c_ints(gives), "keeps_gn": any(gives), "gn_offset": c_ints(hessians[:-1]),
             "gn_total": max(1, hessians[-1]), "gn_point_offset": c_ints(points[:-1]),
             "gn_point_total": max(1, points[-1])}
@@ -336,6 +335,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
     ocp, N = nlp.stages, nlp.N
     mode = hessian_mode(nlp)  # once: it differentiates every objective term
     (distinct,), uses = _shared(ocp, mode)
+    reads = [_read(f) for f in distinct["jac"]]
     options = options_of(nlp)
     classes, unit_x, unit_u = [], [], []
     for c, picks in zip(ocp.classes, uses, strict=True):
@@ -399,7 +399,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "options": {k: c_option(v) for k, v in options.items()},
         "hessian_mode": HESSIAN_MODES[mode],
         "max_iter": int(options["max_iter"]),
-        **_patterns(distinct), **_reads(distinct), **_kept_gauss_newton(ocp, distinct, uses),
+        **_patterns(distinct), **_reads(reads), **_kept_gauss_newton(ocp, distinct, uses, reads),
         "runtime_files": list(RUNTIME),
         "solver_manifest": {"name": "impactc_sqp", "options": options,
                             "hessian": mode},
