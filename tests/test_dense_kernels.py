@@ -23,10 +23,13 @@ pytestmark = [pytest.mark.c, pytest.mark.sanitize,
 SIZES = (0, 1, 2, 3, 4, 5, 7, 8, 9)
 
 
-@pytest.fixture(scope="module")
-def program(tmp_path_factory: pytest.TempPathFactory) -> Path:
+@pytest.fixture(scope="module", params=[(), ("IC_FIXED_NX=15",)], ids=["any", "large"])
+def program(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The kernels as any solver has them, and as one whose stages all have 15 states (the
+    chain's), which takes the paths for large blocks (IC_LARGE_BLOCKS)"""
     return compile_runtime_program(ROOT / "tests" / "c" / "runtime" / "dense_check.c",
-                                   tmp_path_factory.mktemp("dense") / "dense_check")
+                                   tmp_path_factory.mktemp("dense") / "dense_check",
+                                   defines=request.param)
 
 
 def numbers(M: np.ndarray) -> str:
@@ -90,6 +93,8 @@ def test_matrix_vector_products_equal_numpy(program: Path, op: str) -> None:
             (rng.standard_normal(n), rng.standard_normal(m))
         if op == "gemv_n" and n >= 8:
             x[4:8] = 0.0  # zero entries, skipped
+        if op == "gemv_n" and n >= 18:
+            x[9] = 0.0    # a zero within four columns: they are not taken as a block
         wants.append(alpha * (A.T if op == "gemv_t" else A) @ x + beta * y)
         text.append(f"{op} {m} {n} {alpha!r} {beta!r}\n{numbers(A)}\n{numbers(x)}\n"
                     f"{numbers(y)}\n")
@@ -98,9 +103,20 @@ def test_matrix_vector_products_equal_numpy(program: Path, op: str) -> None:
         np.testing.assert_allclose(g, want, rtol=1e-13, atol=1e-13)
 
 
-def test_a_nan_in_a_used_column_reaches_the_product(program: Path) -> None:
-    A, x = np.random.default_rng(10).standard_normal((3, 5)), np.ones(5)
+@pytest.mark.parametrize("m", [3, 9])
+def test_a_nan_in_a_used_column_reaches_the_product(program: Path, m: int) -> None:
+    A, x = np.random.default_rng(10).standard_normal((m, 5)), np.ones(5)
     A[1, 2] = np.nan
-    (got,) = run(program, f"gemv_n 3 5 1.0 0.0\n{numbers(A)}\n{numbers(x)}\n"
-                          f"{numbers(np.zeros(3))}\n")
-    assert np.isnan(got[1]) and np.isfinite(got[[0, 2]]).all()
+    (got,) = run(program, f"gemv_n {m} 5 1.0 0.0\n{numbers(A)}\n{numbers(x)}\n"
+                          f"{numbers(np.zeros(m))}\n")
+    assert np.isnan(got[1]) and np.isfinite(np.delete(got, 1)).all()
+
+
+@pytest.mark.parametrize("m", [3, 9])
+def test_a_column_whose_x_is_zero_is_skipped_on_every_path(program: Path, m: int) -> None:
+    """within four columns too: a NaN there stays out, as the plain loop keeps it out"""
+    A, x = np.random.default_rng(11).standard_normal((m, 8)), np.ones(8)
+    A[1, 2], x[2] = np.nan, 0.0
+    (got,) = run(program, f"gemv_n {m} 8 1.0 0.0\n{numbers(A)}\n{numbers(x)}\n"
+                          f"{numbers(np.zeros(m))}\n")
+    np.testing.assert_allclose(got, A[:, x != 0] @ x[x != 0], rtol=1e-13, atol=1e-13)

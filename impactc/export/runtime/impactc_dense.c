@@ -6,11 +6,57 @@
 
 #include "impactc_runtime.h"
 
+/* Where every stage has 8 states or more (the generated solver's IC_FIXED_NX), the products
+ * with 8 rows or more take the paths below marked IC_LARGE_BLOCKS. For small stages they stay
+ * out: their size test alone made the compiler stop inlining ic_gemm into the motor's recursion
+ * (9 % more instructions over its closed loop). */
+#if defined(IC_FIXED_NX) && !defined(IC_LARGE_BLOCKS)
+#if IC_FIXED_NX >= 8
+#define IC_LARGE_BLOCKS
+#endif
+#endif
+
+#ifdef IC_LARGE_BLOCKS
+/* y += A x for 8 rows and more (y already scaled by beta, x by alpha when read): four columns
+ * at a time where none is skipped, y read and written once for the four, each entry's
+ * additions in the columns' order (the same sums as column by column) */
+IC_STATIC void ic_gemv_n_columns(int m, int n, ic_real alpha, const ic_real* A, int lda,
+                                 const ic_real* x, ic_real* y) {
+  int i, j;
+  for (j = 0; j < n; ++j) {
+    const ic_real* a = A + j * lda;
+    ic_real x0 = alpha * x[j], x1, x2, x3;
+    if (x0 == 0.0) continue;
+    if (j + 4 <= n && (x1 = alpha * x[j + 1]) != 0.0 && (x2 = alpha * x[j + 2]) != 0.0 &&
+        (x3 = alpha * x[j + 3]) != 0.0) {
+      const ic_real *a1 = a + lda, *a2 = a1 + lda, *a3 = a2 + lda;
+      for (i = 0; i < m; ++i) {
+        ic_real yi = y[i];
+        yi += a[i] * x0;
+        yi += a1[i] * x1;
+        yi += a2[i] * x2;
+        yi += a3[i] * x3;
+        y[i] = yi;
+      }
+      j += 3;
+      continue;
+    }
+    for (i = 0; i < m; ++i) y[i] += a[i] * x0;
+  }
+}
+#endif
+
 /* y = alpha * A x + beta * y, A m x n */
 IC_STATIC void ic_gemv_n(int m, int n, ic_real alpha, const ic_real* A, int lda, const ic_real* x,
                       ic_real beta, ic_real* y) {
   int i, j;
   for (i = 0; i < m; ++i) y[i] = beta == 0.0 ? 0.0 : beta * y[i];
+#ifdef IC_LARGE_BLOCKS
+  if (m >= 8) {
+    ic_gemv_n_columns(m, n, alpha, A, lda, x, y);
+    return;
+  }
+#endif
   for (j = 0; j < n; ++j) {
     ic_real xj = alpha * x[j];
     const ic_real* a = A + j * lda;
@@ -109,12 +155,14 @@ IC_INLINE void ic_store_block(int mi, int nj, const ic_real* c, ic_real alpha, i
       c03 += a0 * b3; c13 += a1 * b3; c23 += a2 * b3; c33 += a3 * b3;                        \
     }                                                                                        \
     c[0] = c00; c[1] = c10; c[2] = c20; c[3] = c30;                                          \
-    c[4] = c01; c[5] = c11; c[6] = c21; c[7] = c31;                                          \
-    c[8] = c02; c[9] = c12; c[10] = c22; c[11] = c32;                                        \
-    c[12] = c03; c[13] = c13; c[14] = c23; c[15] = c33;                                      \
+    c[ldc] = c01; c[ldc + 1] = c11; c[ldc + 2] = c21; c[ldc + 3] = c31;                      \
+    c[2 * ldc] = c02; c[2 * ldc + 1] = c12; c[2 * ldc + 2] = c22; c[2 * ldc + 3] = c32;      \
+    c[3 * ldc] = c03; c[3 * ldc + 1] = c13; c[3 * ldc + 2] = c23; c[3 * ldc + 3] = c33;      \
   }
 
-IC_INLINE void ic_block_4x4(int k, const ic_operands* o, int i0, int j0, ic_real* c) {
+/* the block's sums into c, its columns ldc apart (C itself where alpha is 1 and beta 0) */
+IC_INLINE void ic_block_4x4(int k, const ic_operands* o, int i0, int j0, ic_real* c,
+                            int ldc) {
   if (o->ai == 1) {
     IC_BLOCK_4X4(1, o->al, o->bl, o->bj)
   } else {
@@ -180,8 +228,12 @@ IC_STATIC void ic_gemm_blocks(int m, int n, int k, const ic_operands* o, ic_real
     int nj = n - j0 < 4 ? n - j0 : 4;
     for (i0 = lower ? j0 : 0; i0 < m; i0 += 4) {
       int mi = m - i0 < 4 ? m - i0 : 4;
+      if (mi == 4 && nj == 4 && alpha == 1.0 && beta == 0.0) {
+        ic_block_4x4(k, o, i0, j0, C + i0 + j0 * ldc, ldc);  /* straight into C */
+        continue;
+      }
       if (mi == 4 && nj == 4) {
-        ic_block_4x4(k, o, i0, j0, c);
+        ic_block_4x4(k, o, i0, j0, c, 4);
       } else {
         ic_block_edge(k, o, i0, j0, mi, nj, c);
       }
@@ -189,6 +241,25 @@ IC_STATIC void ic_gemm_blocks(int m, int n, int k, const ic_operands* o, ic_real
     }
   }
 }
+
+#ifdef IC_LARGE_BLOCKS
+/* C = A' op(B) + beta * C with a short inner index k and 8 rows or more (the Riccati
+ * recursion's rank-nu updates): each sum in a register, A's column contiguous, in the same
+ * order as ic_gemm's plain loops (C's entry first, then the inner index) */
+IC_STATIC void ic_gemm_tn_short(int tb, int m, int n, int k, const ic_real* A, int lda,
+                                const ic_real* B, int ldb, ic_real beta, ic_real* C, int ldc) {
+  int i, j, l;
+  for (j = 0; j < n; ++j) {
+    ic_real* c = C + j * ldc;
+    for (i = 0; i < m; ++i) {
+      const ic_real* a = A + i * lda;
+      ic_real s = beta == 0.0 ? 0.0 : beta * c[i];
+      for (l = 0; l < k; ++l) s += a[l] * (tb ? B[j + l * ldb] : B[l + j * ldb]);
+      c[i] = s;
+    }
+  }
+}
+#endif
 
 /* C = alpha * op(A) op(B) + beta * C, C m x n; ta, tb: 0 plain, 1 transposed; k inner.
  * Inline, so that a small product (the motor's 2 x 3) or one with a short inner index runs
@@ -199,6 +270,12 @@ IC_INLINE void ic_gemm(int ta, int tb, int m, int n, int k, ic_real alpha, const
   if ((m < 4 && n < 4) || k < 4) {  /* a small block, or a short inner index (a rank-nu
                                       * update): a block's 16 loads and stores cost more */
     int i, j, l;
+#ifdef IC_LARGE_BLOCKS
+    if (ta && alpha == 1.0 && m >= 8) {
+      ic_gemm_tn_short(tb, m, n, k, A, lda, B, ldb, beta, C, ldc);
+      return;
+    }
+#endif
     for (j = 0; j < n; ++j) {
       ic_real* c = C + j * ldc;
       for (i = 0; i < m; ++i) c[i] = beta == 0.0 ? 0.0 : beta * c[i];
