@@ -46,7 +46,7 @@ def run(program: Path, text: str) -> list[np.ndarray]:
 def test_gemm_equals_numpy_on_every_edge(program: Path) -> None:
     rng = np.random.default_rng(7)
     shapes = [(m, n, k) for m, n, k in itertools.product(SIZES, SIZES, (0, 1, 3, 4, 6))]
-    shapes += [(15, 18, 15), (18, 18, 15), (3, 15, 3), (15, 15, 3)]
+    shapes += [(15, 18, 15), (18, 18, 15), (3, 15, 3), (15, 15, 3), (15, 15, 2), (9, 4, 2)]
     jobs, text = [], []
     for (m, n, k), (ta, tb) in itertools.product(shapes, itertools.product((0, 1), (0, 1))):
         alpha, beta = float(rng.choice([1.0, -1.0, 0.5])), float(rng.choice([0.0, 1.0, -2.0]))
@@ -86,7 +86,7 @@ def test_matrix_vector_products_equal_numpy(program: Path, op: str) -> None:
     """A'x (four columns at a time) and A x (columns whose x is zero skipped)."""
     rng = np.random.default_rng(9)
     text, wants = [], []
-    for m, n in itertools.product((0, 1, 4, 15), (0, 1, 3, 4, 5, 8, 9, 18)):
+    for m, n in itertools.product((0, 1, 4, 15), (0, 1, 2, 3, 4, 5, 6, 8, 9, 18)):
         alpha, beta = float(rng.choice([1.0, -1.0])), float(rng.choice([0.0, 1.0, 0.5]))
         A = rng.standard_normal((m, n))
         x, y = (rng.standard_normal(m), rng.standard_normal(n)) if op == "gemv_t" else \

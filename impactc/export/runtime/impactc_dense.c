@@ -17,31 +17,61 @@
 #endif
 
 #ifdef IC_LARGE_BLOCKS
-/* y += A x for 8 rows and more (y already scaled by beta, x by alpha when read): four columns
- * at a time where none is skipped, y read and written once for the four, each entry's
+/* y += A x for 8 rows and more (y already scaled by beta, x by alpha when read): up to four
+ * columns at a time where none is skipped, y read and written once for them, each entry's
  * additions in the columns' order (the same sums as column by column) */
 IC_STATIC void ic_gemv_n_columns(int m, int n, ic_real alpha, const ic_real* A, int lda,
                                  const ic_real* x, ic_real* y) {
-  int i, j;
-  for (j = 0; j < n; ++j) {
-    const ic_real* a = A + j * lda;
-    ic_real x0 = alpha * x[j], x1, x2, x3;
-    if (x0 == 0.0) continue;
-    if (j + 4 <= n && (x1 = alpha * x[j + 1]) != 0.0 && (x2 = alpha * x[j + 2]) != 0.0 &&
-        (x3 = alpha * x[j + 3]) != 0.0) {
-      const ic_real *a1 = a + lda, *a2 = a1 + lda, *a3 = a2 + lda;
-      for (i = 0; i < m; ++i) {
-        ic_real yi = y[i];
-        yi += a[i] * x0;
-        yi += a1[i] * x1;
-        yi += a2[i] * x2;
-        yi += a3[i] * x3;
-        y[i] = yi;
+  int i, j = 0;
+  while (j < n) {
+    const ic_real *a0 = A + j * lda, *a1 = a0 + lda, *a2 = a1 + lda, *a3 = a2 + lda;
+    ic_real x0 = alpha * x[j], x1 = 0.0, x2 = 0.0, x3 = 0.0;
+    int g = 0;  /* how many columns from j on are taken together */
+    if (x0 != 0.0) {
+      g = 1;
+      if (j + 1 < n && (x1 = alpha * x[j + 1]) != 0.0) {
+        g = 2;
+        if (j + 2 < n && (x2 = alpha * x[j + 2]) != 0.0) {
+          g = 3;
+          if (j + 3 < n && (x3 = alpha * x[j + 3]) != 0.0) g = 4;
+        }
       }
-      j += 3;
-      continue;
     }
-    for (i = 0; i < m; ++i) y[i] += a[i] * x0;
+    switch (g) {
+      case 4:
+        for (i = 0; i < m; ++i) {
+          ic_real yi = y[i];
+          yi += a0[i] * x0;
+          yi += a1[i] * x1;
+          yi += a2[i] * x2;
+          yi += a3[i] * x3;
+          y[i] = yi;
+        }
+        break;
+      case 3:
+        for (i = 0; i < m; ++i) {
+          ic_real yi = y[i];
+          yi += a0[i] * x0;
+          yi += a1[i] * x1;
+          yi += a2[i] * x2;
+          y[i] = yi;
+        }
+        break;
+      case 2:
+        for (i = 0; i < m; ++i) {
+          ic_real yi = y[i];
+          yi += a0[i] * x0;
+          yi += a1[i] * x1;
+          y[i] = yi;
+        }
+        break;
+      case 1:
+        for (i = 0; i < m; ++i) y[i] += a0[i] * x0;
+        break;
+      default:
+        break;
+    }
+    j += g > 0 ? g : 1;  /* a zero column is skipped */
   }
 }
 #endif
@@ -244,18 +274,44 @@ IC_STATIC void ic_gemm_blocks(int m, int n, int k, const ic_operands* o, ic_real
 
 #ifdef IC_LARGE_BLOCKS
 /* C = A' op(B) + beta * C with a short inner index k and 8 rows or more (the Riccati
- * recursion's rank-nu updates): each sum in a register, A's column contiguous, in the same
- * order as ic_gemm's plain loops (C's entry first, then the inner index) */
+ * recursion's rank-nu updates): each sum in a register, A's column contiguous, the inner
+ * index unrolled for k up to 3, in the same order as ic_gemm's plain loops (C's entry first,
+ * then the inner index) */
 IC_STATIC void ic_gemm_tn_short(int tb, int m, int n, int k, const ic_real* A, int lda,
                                 const ic_real* B, int ldb, ic_real beta, ic_real* C, int ldc) {
   int i, j, l;
   for (j = 0; j < n; ++j) {
     ic_real* c = C + j * ldc;
-    for (i = 0; i < m; ++i) {
-      const ic_real* a = A + i * lda;
-      ic_real s = beta == 0.0 ? 0.0 : beta * c[i];
-      for (l = 0; l < k; ++l) s += a[l] * (tb ? B[j + l * ldb] : B[l + j * ldb]);
-      c[i] = s;
+    const ic_real b0 = k > 0 ? (tb ? B[j] : B[j * ldb]) : 0.0;
+    const ic_real b1 = k > 1 ? (tb ? B[j + ldb] : B[1 + j * ldb]) : 0.0;
+    const ic_real b2 = k > 2 ? (tb ? B[j + 2 * ldb] : B[2 + j * ldb]) : 0.0;
+    for (i = 0; i < m; ++i) c[i] = beta == 0.0 ? 0.0 : beta * c[i];
+    if (k == 1) {
+      for (i = 0; i < m; ++i) c[i] += A[i * lda] * b0;
+    } else if (k == 2) {
+      for (i = 0; i < m; ++i) {
+        const ic_real* a = A + i * lda;
+        ic_real s = c[i];
+        s += a[0] * b0;
+        s += a[1] * b1;
+        c[i] = s;
+      }
+    } else if (k == 3) {
+      for (i = 0; i < m; ++i) {
+        const ic_real* a = A + i * lda;
+        ic_real s = c[i];
+        s += a[0] * b0;
+        s += a[1] * b1;
+        s += a[2] * b2;
+        c[i] = s;
+      }
+    } else {
+      for (i = 0; i < m; ++i) {
+        const ic_real* a = A + i * lda;
+        ic_real s = c[i];
+        for (l = 0; l < k; ++l) s += a[l] * (tb ? B[j + l * ldb] : B[l + j * ldb]);
+        c[i] = s;
+      }
     }
   }
 }
