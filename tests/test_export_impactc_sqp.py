@@ -171,6 +171,28 @@ def test_the_jacobians_give_the_gauss_newton_hessian_where_that_saves(name: str,
             np.testing.assert_allclose(np.array(got), np.array(want), rtol=1e-12, atol=1e-12)
 
 
+def test_classes_that_differ_in_their_bounds_alone_share_their_derivatives(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The chain's first and middle stages differ in their bounds alone (x_current, the
+    wall's include_first): their derivatives are built once and shared, each keeps its own
+    bounds; the last stage's are its own."""
+    import impactc.export.backends.impactc_sqp as backend
+    built = []
+    monkeypatch.setattr(backend, "class_functions",
+                        lambda c, mode: built.append(c.name) or class_functions(c, mode))
+    nlp = nlp_for("chain")
+    (distinct,), uses = backend._distinct(nlp.stages, "auto")
+    first, middle, last = uses
+    assert built == ["first", "last"]
+    assert {k: first[k] for k in ("eval", "jac", "hess", "hess_gn")} == \
+        {k: middle[k] for k in ("eval", "jac", "hess", "hess_gn")}
+    assert len({first["bounds"], middle["bounds"], last["bounds"]}) == 3
+    assert last["jac"] != first["jac"]
+    lbx = [np.array(distinct["bounds"][u["bounds"]](nlp.stages.classes[0].bounds.size1_in(0)
+                                                      * [0.5])[0]).ravel() for u in uses[:2]]
+    assert not np.array_equal(lbx[0], lbx[1])  # x_current fixes the first stage's alone
+
+
 def test_no_heap_use_while_solving(folders: dict[str, Path]) -> None:
     folder = folders["motor"]
     wrap = [f"-Wl,--wrap={f}" for f in ("malloc", "calloc", "realloc", "free")]

@@ -220,9 +220,13 @@ def _distinct(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
     distinct: dict[str, list[tuple[str, ca.Function]]] = {
         "eval": [], "jac": [], "hess": [], "bounds": []}
     uses = []
+    made: dict[tuple[str | None, ...], dict[str, ca.Function]] = {}
     for c in ocp.classes:
         picks = {"hess_gn": -1}
-        for kind, f in class_functions(c, mode).items():
+        key = _class_key(c, mode)
+        if key not in made:
+            made[key] = class_functions(c, mode)
+        for kind, f in {**made[key], "bounds": c.bounds}.items():
             pool = distinct["hess" if kind == "hess_gn" else kind]
             key = renamed(f, "f").serialize()
             known = [i for i, (k, _) in enumerate(pool) if k == key]
@@ -231,6 +235,16 @@ def _distinct(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
             picks[kind] = known[0] if known else len(pool) - 1
         uses.append(picks)
     return [{kind: [f for _, f in fs] for kind, fs in distinct.items()}], uses
+
+
+def _class_key(c: StageClass, mode: str) -> tuple[str | None, ...]:
+    """What a class's eval, jac and hess functions are made of: classes that differ in their
+    bounds alone (the first stage's x_current, a path constraint's include_first) share
+    them, built once (the chain's derivatives took 1.4 s to build a second time)."""
+    parts = [c.dynamics, c.cost, c.constraints]
+    if mode != "exact" and c.gauss_newton is not None:
+        parts.append(c.gauss_newton())
+    return tuple(None if f is None else renamed(f, "f").serialize() for f in parts)
 
 
 # the kinds whose outputs keep their sparsity (the bounds are dense: few, and all there), and
