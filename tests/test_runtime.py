@@ -308,11 +308,12 @@ def sqp_program(tmp_path_factory: pytest.TempPathFactory) -> Path:
                                    tmp_path_factory.mktemp("runtime") / "sqp_check")
 
 
-def run_sqp(program: Path, scenario: str) -> dict[str, float]:
-    result = subprocess.run([str(program), scenario], capture_output=True, text=True,
-                            timeout=60)
+def run_sqp(program: Path, scenario: str, print_level: int | None = None) -> dict[str, float]:
+    """The last line's numbers (with print_level, the lines before it are the iterations')"""
+    args = [str(program), scenario] + ([str(print_level)] if print_level is not None else [])
+    result = subprocess.run(args, capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and "runtime error" not in result.stderr, result.stderr
-    words = result.stdout.split()
+    words = result.stdout.splitlines()[-1].split()
     return {words[i]: float(words[i + 1]) for i in range(0, len(words), 2)}
 
 
@@ -405,6 +406,19 @@ def test_a_hot_solve_keeps_the_linearizations_nothing_changed(sqp_program: Path)
     assert same["objective"] == cold["objective"] == unread["objective"]
     assert read["objective"] == pytest.approx(toy_optimum(xr=1.2), rel=1e-8)
     assert moved["objective"] == pytest.approx(toy_optimum(xr=1.2, x0=0.1), rel=1e-8)
+
+
+@pytest.mark.parametrize("scenario", ["unstable_max_iter_0", "max_iter_1", "runaway"])
+def test_a_solve_ends_with_all_its_residuals(sqp_program: Path, scenario: str) -> None:
+    """The residual test stops at the first stage past the primal tolerance (a hot solve's
+    start, x_current moved), but a solve's stats end whole: the same as where every residual
+    is computed each time (print_level 1), finite, and not converged. unstable_max_iter_0
+    stops at its start, whose dynamics' gaps are large."""
+    lazy, whole = run_sqp(sqp_program, scenario), run_sqp(sqp_program, scenario, 1)
+    assert lazy["status"] != 0 and lazy["primal"] > 1e-6
+    for key in ("primal", "dual", "comp", "objective"):
+        assert lazy[key] == whole[key], key
+        assert np.isfinite(lazy[key]), key
 
 
 @pytest.mark.parametrize("scenario, status", [

@@ -268,6 +268,8 @@ typedef struct {
   int hot;                 /* this solve started from the last one's solution (warm_qp) */
   int (*print)(const char* format, ...);  /* where print_level sends its lines (or NULL) */
   int elastic;             /* the last step's QP was solved in the elastic mode */
+  int residuals_partial;   /* stats' residuals stopped at the first stage past the primal
+                            * tolerance (dual and complementarity then unknown, IC_INF) */
   /* the filter of the line search: (infeasibility, objective) pairs no iterate may be worse
    * than in both; the largest infeasibility allowed, and below theta_min the objective may
    * lead (an f-type step) */

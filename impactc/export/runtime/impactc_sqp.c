@@ -206,7 +206,7 @@ IC_STATIC void ic_sqp_entry(const ic_sqp_stage* s, const ic_qp_stage* q, int c, 
  * entry times its unit; a multiplier divided by it), each scaled as Ipopt scales them: the
  * stationarity by the mean multiplier over 100 (at least 1). The worse of the two counts. The
  * objective's scaling is undone: the residuals are of the problem as the glue gives it. */
-IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
+IC_STATIC void ic_sqp_residuals_of(ic_sqp* sqp, int whole) {
   int k, i, j, n_mult = 0;
   ic_real primal = 0.0, comp = 0.0, dual = 0.0, dual_unit = 0.0, mult = 0.0, mult_unit = 0.0;
   ic_real sf = sqp->objective_scale, s_d, s_d_unit;
@@ -261,13 +261,40 @@ IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
       if (m > 0) comp = ic_max(comp, hi < IC_INF ? m * ic_gap(hi - v, hi) : m);
       if (m < 0) comp = ic_max(comp, lo > -IC_INF ? -m * ic_gap(v - lo, lo) : -m);
     }
+    if (!whole && !(primal <= sqp->options.tol_feasibility)) {
+      /* not converged whatever the rest: the start of a hot solve, its new x_current in
+       * stage 0's bounds, learns it at the first stage (the motor's residual test was
+       * 11 % of its instructions, half of them there) */
+      sqp->residuals_partial = 1;
+      sqp->stats.primal = primal;
+      sqp->stats.dual = sqp->stats.complementarity = IC_INF;
+      return;
+    }
   }
+  sqp->residuals_partial = 0;
   /* the multipliers and the stationarity in the objective's own scale */
   s_d = ic_max(100.0, n_mult ? mult / sf / n_mult : 0.0) / 100.0;
   s_d_unit = ic_max(100.0, n_mult ? mult_unit / sf / n_mult : 0.0) / 100.0;
   sqp->stats.primal = primal;
   sqp->stats.dual = ic_max(dual / sf / s_d, dual_unit / sf / s_d_unit);
   sqp->stats.complementarity = comp / sf / s_d;
+}
+
+IC_STATIC void ic_sqp_residuals(ic_sqp* sqp) {
+  ic_sqp_residuals_of(sqp, 1);
+}
+
+/* At a solve's start, as far as the convergence test needs them (all of them where a line
+ * per iteration prints them): a hot solve's new x_current fails it at the first stage. The
+ * iterate and its multipliers then stay as they are until the next residuals or the end of
+ * the solve, which completes them (ic_sqp_complete_residuals). */
+IC_STATIC void ic_sqp_start_residuals(ic_sqp* sqp) {
+  ic_sqp_residuals_of(sqp, sqp->options.print_level > 0);
+}
+
+/* All of them, where the start's stopped early */
+IC_STATIC void ic_sqp_complete_residuals(ic_sqp* sqp) {
+  if (sqp->residuals_partial) ic_sqp_residuals_of(sqp, 1);
 }
 
 IC_API int ic_sqp_converged(const ic_sqp* sqp) {
@@ -1042,6 +1069,7 @@ IC_STATIC void ic_sqp_clear_stats(ic_sqp* sqp) {
   st->time_derivatives = st->time_qp = st->time_globalization = 0.0;
   st->primal = st->dual = st->complementarity = IC_INF;
   st->regularization = 0.0;
+  sqp->residuals_partial = 0;
   sqp->multiplier_max = 0.0;
   sqp->filter_size = 0;
   sqp->theta_max = IC_INF;
@@ -1050,7 +1078,7 @@ IC_STATIC void ic_sqp_clear_stats(ic_sqp* sqp) {
   sqp->mark = ' ';
 }
 
-IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp) {
+IC_STATIC int ic_sqp_linearize_objective(ic_sqp* sqp) {
   int k, status;
   ic_sqp_stats* st = &sqp->stats;
   if ((status = ic_sqp_linearize(sqp)) != IC_SQP_SOLVED) return status;
@@ -1058,8 +1086,13 @@ IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp) {
   for (k = 0; k <= sqp->N; ++k) st->objective += sqp->stages[k].l;
   st->objective /= sqp->objective_scale;
   if (!(st->objective - st->objective == 0.0)) return IC_SQP_NOT_FINITE;
-  ic_sqp_residuals(sqp);
   return IC_SQP_SOLVED;
+}
+
+IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp) {
+  int status = ic_sqp_linearize_objective(sqp);
+  if (status == IC_SQP_SOLVED) ic_sqp_residuals(sqp);
+  return status;
 }
 
 /* The multipliers times factor: between solves they are kept in the problem's own units,
@@ -1076,6 +1109,7 @@ IC_STATIC void ic_sqp_scale_multipliers(ic_sqp* sqp, ic_real factor) {
 
 /* The end of a solve: the multipliers back in the problem's units, a success kept */
 IC_STATIC int ic_sqp_finish(ic_sqp* sqp, int status) {
+  ic_sqp_complete_residuals(sqp);
   ic_sqp_scale_multipliers(sqp, 1.0 / sqp->objective_scale);
   sqp->objective_scale = 1.0;
   if (status == IC_SQP_SOLVED) ic_sqp_keep_good(sqp);
@@ -1103,7 +1137,6 @@ IC_STATIC void ic_sqp_scale_objective(ic_sqp* sqp) {
     ic_scale(IC_NX(q->nx), scale, q->q);
   }
   ic_sqp_scale_multipliers(sqp, scale);
-  ic_sqp_residuals(sqp);
 }
 
 /* Parameters, bounds, a finite start within its bounds, its linearization and residuals */
@@ -1120,9 +1153,10 @@ IC_STATIC int ic_sqp_start(ic_sqp* sqp, const ic_real* p) {
   }
   ic_sqp_project(sqp);
   sqp->objective_scale = 1.0;
-  if ((status = ic_sqp_relinearize(sqp)) == IC_SQP_SOLVED) {
+  if ((status = ic_sqp_linearize_objective(sqp)) == IC_SQP_SOLVED) {
     ic_real cost, theta;
     ic_sqp_scale_objective(sqp);
+    ic_sqp_start_residuals(sqp);
     theta = ic_sqp_infeasibility(sqp, 0, &cost);
     sqp->theta_max = 1e4 * ic_max(1.0, theta);
     sqp->theta_min = 1e-4 * ic_max(1.0, theta);
@@ -1201,6 +1235,7 @@ IC_API int ic_sqp_prepare(ic_sqp* sqp, const ic_real* p) {
   int status;
   ic_sqp_clear_stats(sqp);
   status = ic_sqp_start(sqp, p);
+  ic_sqp_complete_residuals(sqp);  /* the prepared point's stats whole */
   return status == IC_SQP_SOLVED ? (sqp->stats.status = status) : ic_sqp_finish(sqp, status);
 }
 
@@ -1243,6 +1278,7 @@ IC_API int ic_sqp_setup(ic_sqp* sqp, int N, const int* nx, const int* nu, const 
   sqp->options.print_level = 0;
   sqp->print = 0;
   sqp->have_good = sqp->warm_qp = sqp->hot = 0;
+  sqp->residuals_partial = 0;
   sqp->reg_last = 0.0;
   sqp->objective_scale = sqp->linearized_scale = 1.0;
   sqp->nps = nps;

@@ -224,6 +224,7 @@ int main(int argc, char** argv) {
   sqp.options.print_level = argc > 2 ? atoi(argv[2]) : 0;
   if (!strcmp(scenario, "max_iter_0")) sqp.options.max_iter = 0;
   if (!strcmp(scenario, "max_iter_1")) sqp.options.max_iter = 1;
+  if (!strcmp(scenario, "unstable_max_iter_0")) sqp.options.max_iter = 0;
   if (!strcmp(scenario, "max_time")) sqp.options.max_time = 1e-9, T.tick = 1.0;
   for (k = 0; k <= N; ++k) {
     /* the unstable cases from states far off; the lying one from its own trajectory (it is
@@ -245,8 +246,9 @@ int main(int argc, char** argv) {
   if (!strncmp(scenario, "exact_", 6)) T.x0 = atof(scenario + 6);  /* its reference */
   status = ic_sqp_solve(&sqp, p);
   printf("status %d iterations %d restorations %d corrections %d watchdogs %d elastic %d "
-         "objective %.17g xN %.17g\n", status, sqp.stats.iterations, sqp.stats.restorations,
-         sqp.stats.corrections, sqp.stats.watchdogs, sqp.stats.elastic, sqp.stats.objective,
-         s[N].x[0]);
+         "objective %.17g xN %.17g primal %.17g dual %.17g comp %.17g\n", status,
+         sqp.stats.iterations, sqp.stats.restorations, sqp.stats.corrections,
+         sqp.stats.watchdogs, sqp.stats.elastic, sqp.stats.objective, s[N].x[0],
+         sqp.stats.primal, sqp.stats.dual, sqp.stats.complementarity);
   return 0;
 }
