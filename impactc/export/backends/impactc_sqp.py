@@ -223,10 +223,10 @@ def _distinct(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
     made: dict[tuple[str | None, ...], dict[str, ca.Function]] = {}
     for c in ocp.classes:
         picks = {"hess_gn": -1}
-        key = _class_key(c, mode)
-        if key not in made:
-            made[key] = class_functions(c, mode)
-        for kind, f in {**made[key], "bounds": c.bounds}.items():
+        made_of = _class_key(c, mode)
+        if made_of not in made:
+            made[made_of] = class_functions(c, mode)
+        for kind, f in {**made[made_of], "bounds": c.bounds}.items():
             pool = distinct["hess" if kind == "hess_gn" else kind]
             key = renamed(f, "f").serialize()
             known = [i for i, (k, _) in enumerate(pool) if k == key]
