@@ -296,9 +296,11 @@ CLOSING = [
     "instructions, no wall-time gain measured), A' copied plain for the symmetric product "
     "(+1 %). Partial condensing would not pay here: a warm step solves one QP with one "
     "factorization, and condensing 5 stages costs about what factoring them does. A "
-    "square-root Riccati saves about a fifth of the two products (some 4 % of the loop); the "
-    "rest of the gap is SIMD: acados' BLASFEO runs AVX2 fused multiply-adds, impactc's "
-    "portable C at -O2 is scalar;",
+    "square-root Riccati saves about a fifth of the two products (some 4 % of the loop). "
+    "Not the vector width: the 4 x 4 block in pairs of SIMD lanes (GCC's vector extension, "
+    "bit-identical) and the runtime at -O2 -march=native run no faster (pinned, interleaved), "
+    "the blocks wait on their strided loads; BLASFEO keeps its operands packed in panels and "
+    "streams them into AVX2 fused multiply-adds;",
     "- the motor (tiny stages): this round a hot solve's start stops its residual test at the "
     "first stage past the primal tolerance (x_current moved) and completes it only where the "
     "solve ends there (-5.5 % instructions over the closed loop); left: the QP's self-check "
