@@ -202,6 +202,42 @@ def test_the_riccati_sized_at_compile_time_equals_the_dense_kkt_solve(
     assert_same(c, dense_lq(stages))
 
 
+# and where every stage has 9 (IC_LARGE_BLOCKS: the kernels' paths for 8 rows and more)
+LARGE_NX = 9
+
+
+@pytest.fixture(scope="module")
+def large_nx_programs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("runtime_large_nx")
+    return {name: compile_runtime_program(C_RUNTIME_TESTS / f"{name}_check.c",
+                                          folder / f"{name}_check",
+                                          defines=(f"IC_FIXED_NX={LARGE_NX}",))
+            for name in ("lq", "qp")}
+
+
+@pytest.mark.parametrize("case", [
+    (6, LARGE_NX, 3, [0] * 7, 0, True),
+    (5, LARGE_NX, 2, [1, 0, 2, 0, 1, 0], 3, True),   # rows, and terminal ones propagated
+    (4, LARGE_NX, 1, [0] * 5, 0, False),
+], ids=["plain", "rows", "x0-free"])
+def test_the_riccati_with_large_blocks_equals_the_dense_kkt_solve(
+        large_nx_programs: dict[str, Path], case) -> None:
+    N, nx, nu, rows, terminal, fixed = case
+    stages = random_lq(np.random.default_rng(N + 40), N, nx, nu, rows, terminal, fixed)
+    status, c = run_lq(large_nx_programs["lq"], stages)
+    assert status == "0"
+    assert_same(c, dense_lq(stages))
+
+
+@pytest.mark.parametrize("case", [(8, LARGE_NX, 3, 2, 0.3, 0, True),
+                                  (6, LARGE_NX, 2, 1, 0.1, 2, True)],
+                         ids=["bounds-rows", "tight-terminal"])
+@pytest.mark.parametrize("seed", range(2))
+def test_the_qp_with_large_blocks_equals_clarabel_and_piqp(
+        large_nx_programs: dict[str, Path], case, seed: int) -> None:
+    assert_qp_equals_clarabel_and_piqp(large_nx_programs["qp"], case, seed)
+
+
 def test_the_runtime_sized_at_compile_time_refuses_other_sizes(
         fixed_nx_programs: dict[str, Path]) -> None:
     stages = random_lq(np.random.default_rng(3), 4, FIXED_NX + 1, 1, [0] * 5, 0, True)
