@@ -173,13 +173,27 @@ def test_qp_equals_clarabel_and_piqp(qp_program: Path, case, seed: int) -> None:
 FIXED_NX = 2
 
 
-@pytest.fixture(scope="module")
-def fixed_nx_programs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    folder = tmp_path_factory.mktemp("runtime_fixed_nx")
+def sized_programs(tmp_path_factory: pytest.TempPathFactory, nx: int) -> dict[str, Path]:
+    """The recursion's and the QP's checks compiled as a generated solver compiles the runtime
+    where every stage has nx states"""
+    folder = tmp_path_factory.mktemp(f"runtime_nx{nx}")
     return {name: compile_runtime_program(C_RUNTIME_TESTS / f"{name}_check.c",
                                           folder / f"{name}_check",
-                                          defines=(f"IC_FIXED_NX={FIXED_NX}",))
+                                          defines=(f"IC_FIXED_NX={nx}",))
             for name in ("lq", "qp")}
+
+
+def assert_riccati_equals_dense(program: Path, case, seed: int) -> None:
+    N, nx, nu, rows, terminal, fixed = case
+    stages = random_lq(np.random.default_rng(seed), N, nx, nu, rows, terminal, fixed)
+    status, c = run_lq(program, stages)
+    assert status == "0"
+    assert_same(c, dense_lq(stages))
+
+
+@pytest.fixture(scope="module")
+def fixed_nx_programs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    return sized_programs(tmp_path_factory, FIXED_NX)
 
 
 @pytest.mark.parametrize("case", [c for c in QP_CASES if c[1] == FIXED_NX],
@@ -195,11 +209,7 @@ def test_the_qp_sized_at_compile_time_equals_clarabel_and_piqp(
                          ids=[f"N{c[0]}-nu{c[2]}" for c in CASES if c[1] == FIXED_NX])
 def test_the_riccati_sized_at_compile_time_equals_the_dense_kkt_solve(
         fixed_nx_programs: dict[str, Path], case) -> None:
-    N, nx, nu, rows, terminal, fixed = case
-    stages = random_lq(np.random.default_rng(N), N, nx, nu, rows, terminal, fixed)
-    status, c = run_lq(fixed_nx_programs["lq"], stages)
-    assert status == "0"
-    assert_same(c, dense_lq(stages))
+    assert_riccati_equals_dense(fixed_nx_programs["lq"], case, case[0])
 
 
 # and where every stage has 9 (IC_LARGE_BLOCKS: the kernels' paths for 8 rows and more)
@@ -208,11 +218,7 @@ LARGE_NX = 9
 
 @pytest.fixture(scope="module")
 def large_nx_programs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    folder = tmp_path_factory.mktemp("runtime_large_nx")
-    return {name: compile_runtime_program(C_RUNTIME_TESTS / f"{name}_check.c",
-                                          folder / f"{name}_check",
-                                          defines=(f"IC_FIXED_NX={LARGE_NX}",))
-            for name in ("lq", "qp")}
+    return sized_programs(tmp_path_factory, LARGE_NX)
 
 
 @pytest.mark.parametrize("case", [
@@ -222,11 +228,7 @@ def large_nx_programs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Pat
 ], ids=["plain", "rows", "x0-free"])
 def test_the_riccati_with_large_blocks_equals_the_dense_kkt_solve(
         large_nx_programs: dict[str, Path], case) -> None:
-    N, nx, nu, rows, terminal, fixed = case
-    stages = random_lq(np.random.default_rng(N + 40), N, nx, nu, rows, terminal, fixed)
-    status, c = run_lq(large_nx_programs["lq"], stages)
-    assert status == "0"
-    assert_same(c, dense_lq(stages))
+    assert_riccati_equals_dense(large_nx_programs["lq"], case, case[0] + 40)
 
 
 @pytest.mark.parametrize("case", [(8, LARGE_NX, 3, 2, 0.3, 0, True),

@@ -220,20 +220,24 @@ def _distinct(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
     distinct: dict[str, list[tuple[str, ca.Function]]] = {
         "eval": [], "jac": [], "hess": [], "bounds": []}
     uses = []
-    made: dict[tuple[str | None, ...], dict[str, ca.Function]] = {}
+    # a class made of what an earlier one is takes that one's picks, its bounds apart
+    made: dict[tuple[str | None, ...], dict[str, int]] = {}
+
+    def pick(kind: str, f: ca.Function) -> int:
+        pool = distinct["hess" if kind == "hess_gn" else kind]
+        key = renamed(f, "f").serialize()
+        known = [i for i, (k, _) in enumerate(pool) if k == key]
+        if not known:
+            pool.append((key, f))
+        return known[0] if known else len(pool) - 1
+
     for c in ocp.classes:
-        picks = {"hess_gn": -1}
         made_of = _class_key(c, mode)
         if made_of not in made:
-            made[made_of] = class_functions(c, mode)
-        for kind, f in {**made[made_of], "bounds": c.bounds}.items():
-            pool = distinct["hess" if kind == "hess_gn" else kind]
-            key = renamed(f, "f").serialize()
-            known = [i for i, (k, _) in enumerate(pool) if k == key]
-            if not known:
-                pool.append((key, f))
-            picks[kind] = known[0] if known else len(pool) - 1
-        uses.append(picks)
+            made[made_of] = {"hess_gn": -1, **{kind: pick(kind, f) for kind, f in
+                                               class_functions(c, mode).items()
+                                               if kind != "bounds"}}
+        uses.append({**made[made_of], "bounds": pick("bounds", c.bounds)})
     return [{kind: [f for _, f in fs] for kind, fs in distinct.items()}], uses
 
 
