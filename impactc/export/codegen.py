@@ -62,10 +62,12 @@ def generated_stems(prefix: str, directory: Path) -> list[str]:
 
 
 def _instructions(function: ca.Function) -> int:
-    """An SX or MX function's instructions; 0 for another (an nlpsol's, whose generated code
-    CasADi lays out itself: it stays in the first file)."""
+    """An SX or MX function's instructions, with those of the functions it calls (a composed
+    Hessian's step derivatives: their code is in its file); 0 for another (an nlpsol's,
+    whose generated code CasADi lays out itself: it stays in the first file)."""
     if function.is_a("SXFunction") or function.is_a("MXFunction"):
-        return int(function.n_instructions())
+        return int(function.n_instructions()) + sum(
+            _instructions(f) for f in function.find_functions())
     return 0
 
 

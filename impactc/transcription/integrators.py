@@ -86,17 +86,42 @@ def _explicit_steps(stage: Stage, N: int, steps: int, scheme: str, inputs: list[
 
     x, q, t, inner = x0, 0, t0, []
     for _ in range(steps):
-        if scheme == "euler":
-            dx, dq = f(x, t, h)
-        else:
-            k1, q1 = f(x, t, h / 6)
-            k2, q2 = f(x + h / 2 * k1, t + h / 2, h / 3)
-            k3, q3 = f(x + h / 2 * k2, t + h / 2, h / 3)
-            k4, q4 = f(x + h * k3, t + h, h / 6)
-            dx, dq = (k1 + 2 * k2 + 2 * k3 + k4) / 6, (q1 + 2 * q2 + 2 * q3 + q4) / 6
-        x, q, t = x + h * dx, q + h * dq, t + h
+        x, dq = _one_step(f, x, t, h, scheme)
+        q, t = q + dq, t + h
         inner.append(x)
     return x, q, inner if with_end else inner[:-1]
+
+
+def _one_step(f: Callable[[Any, Any, Any], tuple[Any, Any]], x: Any, t: Any, h: Any,
+              scheme: str) -> tuple[Any, Any]:
+    """One step of length h from (x, t): the next state and the quadrature's increment, for f
+    (x, t, weight) -> (ode, quad)."""
+    if scheme == "euler":
+        dx, dq = f(x, t, h)
+    else:
+        k1, q1 = f(x, t, h / 6)
+        k2, q2 = f(x + h / 2 * k1, t + h / 2, h / 3)
+        k3, q3 = f(x + h / 2 * k2, t + h / 2, h / 3)
+        k4, q4 = f(x + h * k3, t + h, h / 6)
+        dx, dq = (k1 + 2 * k2 + 2 * k3 + k4) / 6, (q1 + 2 * q2 + 2 * q3 + q4) / 6
+    return x + h * dx, h * dq
+
+
+def explicit_step(stage: Stage, N: int, steps: int, scheme: str) -> ca.Function:
+    """One of the ``steps`` steps of an interval: (x, u, z, ps, t, T) -> y = (the state at
+    t + h, the quadrature's increment over the step), h = T/N/steps; the interval's
+    integrator is ``steps`` of them, each from the last one's state at t + h (the same
+    expressions: `explicit` is their composition)."""
+    inputs = stage.fresh_inputs()
+    x, u, z, ps, t, T = inputs
+
+    def f(xs: Any, ts: Any, weight: Any) -> tuple[Any, Any]:
+        ode, _, quad = stage.rhs(xs, u, z, ps, ts, T)
+        return ode, quad
+
+    x_next, dq = _one_step(f, x, t, T / N / steps, scheme)
+    return ca.Function("step", inputs, [ca.vertcat(x_next, dq)],
+                       ["x", "u", "z", "ps", "t", "T"], ["y"])
 
 
 def discrete(stage: Stage) -> ca.Function:

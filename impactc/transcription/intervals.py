@@ -30,6 +30,78 @@ class Interval:
     n_points: int = 0
     # an explicit integrator's quadrature nodes (integrators.explicit_nodes), or None
     nodes: ca.Function | None = None
+    # an explicit integrator as its steps, or None
+    steps: Steps | None = None
+
+
+@dataclass(frozen=True)
+class Steps:
+    """An explicit integrator as ``count`` equal steps: y_j = step(x_{j-1}, u, z, ps, t_j, T)
+    = (x_j, the quadrature's increment), x_0 the interval's start, t_j = t0 + (j - 1) h, h =
+    T/N/count. A stage class built on them can keep the steps' outputs as variables of its
+    own (a Hessian composed from one step's is then half the code of the interval's)."""
+
+    step: ca.Function
+    count: int
+    N: int
+
+    def inputs(self, j: int, x_prev: Any, u: Any, z: Any, params: Any, t0: Any,
+               T: Any) -> list[Any]:
+        """Step j's inputs (j = 0, ..., count - 1), from x_prev, the state it starts from."""
+        t = t0
+        for _ in range(j):  # the times as the integrator sums them
+            t = t + T / self.N / self.count
+        return [x_prev, u, z, params, t, T]
+
+    def cut(self, x: Any, u: Any, z: Any, params: Any, t0: Any, T: Any) -> Cut:
+        """The steps from (x, u, z) at t0, their outputs symbols of their own."""
+        return Cut(self, x, u, z, params, t0, T)
+
+
+class Cut:
+    """An interval's steps from a grid point, their outputs Y = (y_1, ..., y_count) symbols:
+    y_j = (x_j, q_j), the state after step j and the quadrature's increment over it."""
+
+    def __init__(self, steps: Steps, x: Any, u: Any, z: Any, params: Any, t0: Any, T: Any):
+        self.steps, self.x, self.u, self.z, self.params, self.t0, self.T = \
+            steps, x, u, z, params, t0, T
+        self.ny = int(steps.step.size1_out(0))
+        self.Y = ca.SX.sym("Y", self.ny * steps.count)
+
+    def state(self, j: int) -> Any:
+        """x_j: the grid point's for j = 0, else step j's output."""
+        return self.x if j == 0 else self.Y[(j - 1) * self.ny: j * self.ny - 1]
+
+    def end(self) -> tuple[Any, Any, Any]:
+        """(x at the interval's end, the quadrature, no equality rows), as Interval.step."""
+        M, ny = self.steps.count, self.ny
+        quad = sum((self.Y[j * ny + ny - 1] for j in range(1, M)), self.Y[ny - 1])
+        return self.state(M), quad, ca.DM(0, 1)
+
+    def inner(self) -> tuple[Any, Any, Any]:
+        """The states where the steps meet, (X, Z, t) as integrators.explicit_points has them."""
+        M = self.steps.count
+        h = self.T / self.steps.N / M
+        return (ca.horzcat(ca.SX(self.ny - 1, 0), *[self.state(j) for j in range(1, M)]),
+                ca.SX(self.z.shape[0], M - 1),
+                ca.horzcat(ca.SX(1, 0), *[self.t0 + j * h for j in range(1, M)]))
+
+    def inputs(self) -> list[Any]:
+        """Each step's inputs, stacked, in the symbols Y."""
+        # (each one a column: vertcat takes an empty 1 x 0 for one structural zero)
+        return [ca.vertcat(*map(ca.vec, self._inputs(j, self.state(j))))
+                for j in range(self.steps.count)]
+
+    def expansion(self) -> Any:
+        """Y as the steps compute it, one after the other from the grid point."""
+        ys, x = [], self.x
+        for j in range(self.steps.count):
+            ys.append(self.steps.step(*self._inputs(j, x)))
+            x = ys[-1][: self.ny - 1]
+        return ca.vertcat(*ys)
+
+    def _inputs(self, j: int, x: Any) -> list[Any]:
+        return self.steps.inputs(j, x, self.u, self.z, self.params, self.t0, self.T)
 
 
 def shooting_interval(stage: Stage, method: Method) -> Interval:
@@ -54,8 +126,10 @@ def shooting_interval(stage: Stage, method: Method) -> Interval:
     explicit = method.integrator not in ("collocation", "discrete")
     nodes = integrators.explicit_nodes(stage, method.N, method.steps, method.integrator) \
         if explicit else None
+    steps = Steps(integrators.explicit_step(stage, method.N, method.steps, method.integrator),
+                  method.steps, method.N) if explicit and stage.symbolic is ca.SX else None
     return Interval((), step, integrator, symbolic, points if inner else None, len(inside),
-                    nodes)
+                    nodes, steps)
 
 
 def _inside(method: Method, count: int) -> list[int]:

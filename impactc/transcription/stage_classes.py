@@ -11,10 +11,11 @@ import casadi as ca
 import numpy as np
 
 from impactc.frontend.problem import U_PREV, Constraint, Method, Problem
-from impactc.transcription.intervals import Interval
+from impactc.transcription.curvature import symmetric_product
+from impactc.transcription.intervals import Cut, Interval
 from impactc.transcription.placement import Placement, Placer
 from impactc.transcription.point_functions import Stage
-from impactc.transcription.stage_ocp import Block, StageClass
+from impactc.transcription.stage_ocp import Block, Composition, StageClass
 
 INF = float("inf")
 
@@ -111,9 +112,15 @@ class ClassBuilder:
         point = GridPoint(xk, uk, zk, params, t, T, upk)
         x_next = None
         integral = None  # (the integral's cost, where it is) if the objective has one
+        cut = None  # the integrator's steps, their outputs symbols of their own
         if not place.last:
             local = {kind: get(kind) for kind, _ in self.interval.blocks}
-            x_end, quad, residual = self.interval.step(xk, uk, zk, local, params, t, T)
+            if self.interval.steps is not None and sym is ca.SX:
+                cut = self.interval.steps.cut(point.x, point.u, point.z, point.params,
+                                               point.t, point.T)
+                x_end, quad, residual = cut.end()
+            else:
+                x_end, quad, residual = self.interval.step(xk, uk, zk, local, params, t, T)
             x_next = ca.vertcat(x_end, *([uk] if carries_u else []),
                                 *([T] if free else [])) / _column(x_scale)
             if any(term.kind == "integral" for term in p.objective):
@@ -128,7 +135,7 @@ class ClassBuilder:
         for i in place.here:
             cost = cost + self._constraint(i, parts, here, point)
         if not place.last and self.interval.points is not None:
-            cost = cost + self._inner(parts, local, point, place)
+            cost = cost + self._inner(parts, local, point, place, cut)
         if place.interval_end:
             params_N = ps[self.nps0: 2 * self.nps0]
             z_N = get("z_next", (m.nz,))
@@ -150,6 +157,17 @@ class ClassBuilder:
         lg = ca.vertcat(ca.DM(0, 1), *rows.lower)
         ug = ca.vertcat(ca.DM(0, 1), *rows.upper)
         inputs, labels = [x, u, ps], ["x", "u", "ps"]
+        composition = None
+        if cut is not None:
+            composition = Composition(cut.steps.step, ca.Function(
+                f"{name}_step_inputs", [x, u, ps, cut.Y], cut.inputs()), ca.Function(
+                f"{name}_cut", [x, u, ps, cut.Y], [x_next, cost, g], labels + ["Y"],
+                ["x_next", "l", "g"]))
+            # the class's own functions: the steps' outputs the steps' (as `explicit` has them)
+            x_next, cost, g, quad = ca.substitute([x_next, cost, g, quad], [cut.Y],
+                                                  [cut.expansion()])
+            if integral is not None:
+                integral = (quad, *integral[1:])
         gauss_newton = None
         if integral is not None and self.interval.nodes is not None and \
                 self.symbolic is ca.SX and nx + nu:
@@ -168,7 +186,7 @@ class ClassBuilder:
                                ["lbx", "ubx", "lbu", "ubu", "lg", "ug"]),
             row_labels=tuple(rows.labels), slacks=tuple(slacks),
             x_scale=tuple(x_scale.tolist()), u_scale=tuple(u_scale.tolist()),
-            gauss_newton=gauss_newton)
+            gauss_newton=gauss_newton, composition=composition)
 
     def _gauss_newton(self, x: Any, u: Any, cost: Any, quad: Any, xk: Any, uk: Any, zk: Any,
                       params: Any, t: Any, T: Any) -> Any:
@@ -190,7 +208,7 @@ class ClassBuilder:
         for j in range(Y.shape[1]):
             J = ca.jacobian(ca.vertcat(Y[:, j], uk), v)
             H_j = ca.substitute([H], [y, w, tj, Tj], [Y[:, j], uk, times[j], T])[0]
-            total += weights[j] * _symmetric_product(J, ca.mtimes(H_j, J))
+            total += weights[j] * symmetric_product(J, ca.mtimes(H_j, J))
         return ca.hessian(cost - quad, v)[0] + total
 
     def _scales(self, blocks: tuple[Block, ...]) -> np.ndarray:
@@ -244,10 +262,12 @@ class ClassBuilder:
                 total = total + self._point(term.kind, [term.expr], at)[0]
         return total
 
-    def _inner(self, parts: _Collected, local: dict, at: GridPoint, place: Placement) -> Any:
+    def _inner(self, parts: _Collected, local: dict, at: GridPoint, place: Placement,
+               cut: Cut | None) -> Any:
         """The `grid: integrator` constraints at the interval's inner points, as rows."""
         assert self.interval.points is not None
-        X, Z, times = self.interval.points(at.x, at.u, at.z, local, at.params, at.t, at.T)
+        X, Z, times = cut.inner() if cut is not None else \
+            self.interval.points(at.x, at.u, at.z, local, at.params, at.t, at.T)
         cost = ca.DM(0)
         for i in self._inner_constraints(place):
             for j in range(self.interval.n_points):
@@ -350,21 +370,6 @@ class _Getter:
         vector, b = found
         part = vector[b.offset: b.offset + b.size]
         return ca.reshape(part, *b.shape) if len(b.shape) == 2 else part
-
-
-def _symmetric_product(J: Any, HJ: Any) -> Any:
-    """J' (H J) for a symmetric H, each entry of the lower triangle one dot product, mirrored
-    (half the multiplications of the full product)."""
-    n = J.shape[1]
-    out = ca.SX.zeros(n, n)
-    for b in range(n):
-        for a in range(b, n):
-            entry = ca.dot(J[:, a], HJ[:, b])
-            if entry.is_zero():
-                continue
-            out[a, b] = entry
-            out[b, a] = entry
-    return out
 
 
 def _column(values: np.ndarray) -> ca.DM:

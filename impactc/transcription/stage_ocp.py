@@ -49,6 +49,19 @@ class Block:
 
 
 @dataclass(frozen=True)
+class Composition:
+    """A class's dynamics, cost and constraints with its integrator's steps' outputs as
+    variables: cut (x, u, ps, Y) -> (x_next, l, g), Y = (y_1, ..., y_count) stacked, where
+    y_j = step(a_j) and inputs (x, u, ps, Y) -> (a_1, ..., a_count), each the step's inputs
+    stacked (a_j in y_{j-1} alone). The class's own functions are cut's at the steps'
+    outputs; a derivative can follow the steps one by one (impactc_sqp's exact Hessian)."""
+
+    step: ca.Function
+    inputs: ca.Function
+    cut: ca.Function
+
+
+@dataclass(frozen=True)
 class StageClass:
     name: str
     x_blocks: tuple[Block, ...]
@@ -75,6 +88,8 @@ class StageClass:
     # curvature in (x_k, u_k) it drops (J' H J at the quadrature's nodes); None elsewhere.
     # Built on demand (impactc_sqp alone takes it; it doubles the chain's transcription)
     gauss_newton: Callable[[], ca.Function] | None = None
+    # the class's functions through its explicit integrator's steps, or None
+    composition: Composition | None = None
 
     def block(self, kind: str) -> Block | None:
         for b in self.x_blocks + self.u_blocks:

@@ -27,6 +27,7 @@ import casadi as ca
 import numpy as np
 
 from impactc.export.backends import Backend, CFunction
+from impactc.export.backends.step_hessian import composed_hessian
 from impactc.export.c_literals import c_ints, c_numbers, c_option
 from impactc.export.codegen import GeneratedCode, renamed
 from impactc.frontend.problem import Problem
@@ -146,6 +147,8 @@ def class_functions(c: StageClass, mode: str = "exact") -> dict[str, ca.Function
     def hessian(exact: bool) -> ca.Function:
         # Gauss-Newton drops the constraints' curvature: for an objective that is a sum of
         # squares of x and u the objective's own Hessian is then J'J, positive semidefinite
+        if exact and c.composition is not None:  # through the integrator's steps
+            return blocks(composed_hessian(c.composition, x, u, ps, lam, mu, sigma))
         lagrangian = sigma * cost + (ca.dot(lam, F) + ca.dot(mu, g) if exact else 0)
         own = blocks(ca.hessian(lagrangian, v)[0] if v.shape[0] else sym(0, 0))
         if exact or c.gauss_newton is None:
@@ -246,6 +249,8 @@ def _class_key(c: StageClass, mode: str) -> tuple[str | None, ...]:
     bounds alone (the first stage's x_current, a path constraint's include_first) share
     them, built once (the chain's derivatives took 1.4 s to build a second time)."""
     parts = [c.dynamics, c.cost, c.constraints]
+    if c.composition is not None:
+        parts += [c.composition.inputs, c.composition.cut]
     if mode != "exact" and c.gauss_newton is not None:
         parts.append(c.gauss_newton())
     return tuple(None if f is None else renamed(f, "f").serialize() for f in parts)
