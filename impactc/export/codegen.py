@@ -66,8 +66,10 @@ def _instructions(function: ca.Function) -> int:
     Hessian's step derivatives: their code is in its file); 0 for another (an nlpsol's,
     whose generated code CasADi lays out itself: it stays in the first file)."""
     if function.is_a("SXFunction") or function.is_a("MXFunction"):
+        # find_functions: every function it calls, however deep, each once
         return int(function.n_instructions()) + sum(
-            _instructions(f) for f in function.find_functions())
+            int(f.n_instructions()) for f in function.find_functions()
+            if f.is_a("SXFunction") or f.is_a("MXFunction"))
     return 0
 
 

@@ -12,8 +12,8 @@ functions of their own, called once per step, and the Hessian is assembled from 
 
 with C_j = ds/da at a_j, P_j = da_j/d(v, Y) (a_j is affine in them), abar_j = C_j' ybar_j.
 The same numbers as the interval's own Hessian to rounding, in fewer instructions (the
-chain's 11,830 and the step's derivatives against 50,809) and a quarter of the time to
-compile.
+chain's 11,830 and the step's derivatives against 50,809, a call 24 % faster) and a fifth
+of the time to compile.
 """
 
 from __future__ import annotations
