@@ -171,6 +171,23 @@ def test_the_jacobians_give_the_gauss_newton_hessian_where_that_saves(name: str,
             np.testing.assert_allclose(np.array(got), np.array(want), rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("name, own", [("motor", True), ("cart_pendulum", False),
+                                       ("chain", False)])
+def test_a_gauss_newton_hessian_that_the_jacobians_give_is_not_generated_again(
+        name: str, own: bool) -> None:
+    """With `hessian: auto`, a class whose jac function gives the Gauss-Newton Hessian has no
+    Gauss-Newton function of its own (hess_gn -1: the glue calls jac for it where the kept one
+    is not at the point, tests/c/kept_gauss_newton.c); the motor's jac gives none, and keeps
+    its own. Every generated Hessian is one a class uses."""
+    import impactc.export.backends.impactc_sqp as backend
+    nlp = nlp_for(name)
+    (distinct,), uses = backend._distinct(nlp.stages, "auto")
+    middle = uses[nlp.stages.class_of[1]]
+    assert (middle["hess_gn"] >= 0) is own
+    used = {u["hess"] for u in uses} | {u["hess_gn"] for u in uses if u["hess_gn"] >= 0}
+    assert used == set(range(len(distinct["hess"])))
+
+
 def test_classes_that_differ_in_their_bounds_alone_share_their_derivatives(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """The chain's first and middle stages differ in their bounds alone (x_current, the

@@ -1,8 +1,10 @@
 /* The glue's kept Gauss-Newton Hessian (impactc_sqp, where a stage's jac function gives it):
  * at the point of the stage's last linearization, the Gauss-Newton Hessian the SQP gets is
- * sigma times the kept one, and equals the generated Hessian function's there; after x, u or
- * a parameter entry the stage reads has changed it is the function's at the new point; an
- * entry it does not read (another stage's x_current) keeps it. The generated solver is
+ * sigma times the kept one, and equals the generated functions' there (the Hessian
+ * function's with hessian: gauss_newton, the jac function's outputs with auto, where the
+ * stage has no Gauss-Newton function of its own); after x, u or a parameter entry the stage
+ * reads has changed it is the function's at the new point (with auto made and kept there);
+ * an entry it does not read (another stage's x_current) keeps it. The generated solver is
  * included whole (SOURCE, with PREFIX), so that its static glue can be called.
  * Prints "ok" and exits 0, or says what failed and exits 1. */
 #include SOURCE /* first: it sets the feature macros its system headers need */
@@ -28,13 +30,38 @@ static void expect(int ok, const char* what) {
   }
 }
 
+/* the Gauss-Newton Hessian as a generated function computes it at (x, u, ps): the Hessian
+ * function's (hessian: gauss_newton), or where the stage has none of its own (auto, its jac
+ * function gives it) the jac function's Hessian outputs, called here, times sigma */
+static int generated(CAT(PREFIX, _struct) * m, int k, const ic_real* x, const ic_real* u,
+                     const ic_real* ps, ic_real sigma, ic_qp_stage* q) {
+  static ic_real lam[MAXN], mu[4 * MAXN];
+  const stage_class_t* c = &stage_classes[class_of[k]];
+  int f = c->jac, nx = stage_nx[k], nu = stage_nu[k], i, status;
+  ic_real* dest[12] = {0};
+  if (!m->sqp.ocp.hessian_gn) return stage_hessian(m, c->hess, x, u, ps, lam, mu, sigma, q);
+  if (c->hess_gn >= 0) return stage_hessian(m, c->hess_gn, x, u, ps, lam, mu, sigma, q);
+  dest[9] = q->Q;
+  dest[10] = q->S;
+  dest[11] = q->R;
+  m->arg[0] = x;
+  m->arg[1] = u;
+  m->arg[2] = ps;
+  point_outputs(m, jac_patterns[f], 12, dest);
+  status = call_jac(m, f);
+  scatter_outputs(m, jac_patterns[f], 12, dest);
+  for (i = 0; i < nx * nx; ++i) q->Q[i] *= sigma;
+  for (i = 0; i < nu * nx; ++i) q->S[i] *= sigma;
+  for (i = 0; i < nu * nu; ++i) q->R[i] *= sigma;
+  return status;
+}
+
 /* the Gauss-Newton Hessian as the SQP gets it (the glue's callback), and as the generated
  * function computes it: their largest difference relative to the entries' size */
 static double gap(CAT(PREFIX, _struct) * m, int k, const ic_real* x, const ic_real* u,
                   const ic_real* ps, ic_real sigma) {
   ic_ocp* o = &m->sqp.ocp;
-  const stage_class_t* c = &stage_classes[class_of[k]];
-  int f = c->hess_gn >= 0 ? c->hess_gn : c->hess, nx = stage_nx[k], nu = stage_nu[k], i;
+  int nx = stage_nx[k], nu = stage_nu[k], i;
   ic_qp_stage q = m->sqp.qp.stages[k];
   static blocks_t glue, direct;
   static ic_real lam[MAXN], mu[4 * MAXN];
@@ -47,7 +74,7 @@ static double gap(CAT(PREFIX, _struct) * m, int k, const ic_real* x, const ic_re
   q.Q = direct.Q;
   q.S = direct.S;
   q.R = direct.R;
-  if (stage_hessian(m, f, x, u, ps, lam, mu, sigma, &q) != 0) return 1e300;
+  if (generated(m, k, x, u, ps, sigma, &q) != 0) return 1e300;
   for (i = 0; i < nx * nx; ++i) {
     worst = fmax(worst, fabs(glue.Q[i] - direct.Q[i]));
     size = fmax(size, fabs(direct.Q[i]));
@@ -72,13 +99,17 @@ static int linearize(CAT(PREFIX, _struct) * m, int k, const ic_real* x, const ic
 
 int main(void) {
   CAT(PREFIX, _struct)* m = CAT(PREFIX, _initialize)(NULL, NULL);
-  int k = NN / 2, f, nx, nu, nps, i, unread = -1, read;
+  int k = NN / 2, f, nx, nu, nps, i, unread = -1, read, anew;
   static ic_real x[MAXN], u[MAXN], ps[4 * MAXN];
   if (!m || CAT(PREFIX, _solve)(m) != 0) {
     printf("FAILED: the first solve\n");
     return 1;
   }
   f = stage_classes[class_of[k]].jac;
+  /* where the stage has no Gauss-Newton function of its own (auto), the glue makes the
+   * Hessian away from the kept point by the jac function, and keeps it there */
+  anew = m->sqp.ocp.hessian_gn && stage_classes[class_of[k]].hess_gn < 0;
+  expect(anew || !m->sqp.ocp.hessian_gn, "auto: no Gauss-Newton function of the stage's own");
   nx = stage_nx[k];
   nu = stage_nu[k];
   nps = stage_classes[class_of[k]].nps;
@@ -118,8 +149,11 @@ int main(void) {
   ps[read] += 0.5;
   expect(!gn_kept_here(m, k, x, u, ps), "not kept when an entry it reads changes");
   expect(gap(m, k, x, u, ps, 1.0) <= 1e-14, "with that entry changed, the function's");
+  if (anew) expect(gn_kept_here(m, k, x, u, ps), "kept where the jac function made it");
   ps[read] -= 0.5;
-  expect(gn_kept_here(m, k, x, u, ps), "kept again back at its point");
+  expect(gn_kept_here(m, k, x, u, ps) == !anew,
+         anew ? "not kept at the first point, made anew since"
+              : "kept again back at its point");
 
   CAT(PREFIX, _destroy)(m);
   if (failures == 0) printf("ok\n");

@@ -238,10 +238,18 @@ def _distinct(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
         made_of = _class_key(c, mode)
         if made_of not in made:
             made[made_of] = {"hess_gn": -1, **{kind: pick(kind, f) for kind, f in
-                                               class_functions(c, mode).items()
-                                               if kind != "bounds"}}
+                                               _needed(class_functions(c, mode)).items()}}
         uses.append({**made[made_of], "bounds": pick("bounds", c.bounds)})
     return [{kind: [f for _, f in fs] for kind, fs in distinct.items()}], uses
+
+
+def _needed(functions: dict[str, ca.Function]) -> dict[str, ca.Function]:
+    """The functions a class's code calls: not its bounds (placed apart), nor a Gauss-Newton
+    Hessian that its jac function gives (hess_gn -1: where the kept one is not at the point,
+    the glue calls jac for it; the chain's 20,155 instructions of C fewer)."""
+    keeps = functions["jac"].n_out() == len(JAC_OUTPUTS) + len(GN_OUTPUTS)
+    return {kind: f for kind, f in functions.items()
+            if kind != "bounds" and not (kind == "hess_gn" and keeps)}
 
 
 def _class_key(c: StageClass, mode: str) -> tuple[str | None, ...]:
