@@ -6,6 +6,7 @@ folder holds only what its build wrote), each once per session.
 
 from __future__ import annotations
 
+import json
 import subprocess
 from pathlib import Path
 
@@ -16,6 +17,17 @@ RUNTIME = ROOT / "impactc" / "export" / "runtime"
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror"]
 SANITIZE = ["-g", "-O1", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
             "-fno-sanitize-recover=all"]
+
+
+def library_sources(folder: Path) -> list[str]:
+    """The C files of an exported folder's library, as its manifest lists them: the API's,
+    the solver's own units, CasADi's."""
+    return json.loads((folder / "manifest.json").read_text())["sources"]
+
+
+def is_generated(source: str) -> bool:
+    """CasADi's: compiled to the standard only (their unused arguments are not ours to fix)."""
+    return "_casadi" in source
 
 
 def sh(command: list[str], cwd: Path, timeout: float = 600) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ctypes
 import shutil
+import subprocess
 import sys
 import zipfile
 from pathlib import Path
@@ -139,6 +140,25 @@ def test_every_fmi_function_is_exported(fmu_folder, name: str) -> None:
     assert len(functions) > 30
     missing = [f for f in functions if not hasattr(dll, f)]
     assert not missing
+
+
+def test_the_units_sources_build_its_binary(fmu_folder, tmp_path: Path) -> None:
+    """A tool without the binary builds it from the archive's sources alone, as its
+    buildDescription.xml lists them: the FMU holds every file they include."""
+    from lxml import etree
+    _, folder = fmu_folder
+    with zipfile.ZipFile(folder / "motor.fmu") as zf:
+        zf.extractall(tmp_path, [n for n in zf.namelist() if n.startswith("sources/")])
+    sources = tmp_path / "sources"
+    listed = [e.get("name") for e in etree.parse(str(sources / "buildDescription.xml"))
+              .iter("SourceFile")]
+    assert "motor_qp.c" in listed and "motor_casadi.c" in listed
+    library = tmp_path / "motor.so"
+    result = subprocess.run(["cc", "-std=c99", "-O1", "-shared", "-fPIC", "-o", str(library),
+                             *listed, "-lm"], cwd=sources, capture_output=True, text=True,
+                            timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert hasattr(ctypes.CDLL(str(library)), "fmi3InstantiateCoSimulation")
 
 
 @pytest.mark.parametrize("name", FMUS)

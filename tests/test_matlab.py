@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c_programs import library_sources
 
 from conftest import require_tool
 
@@ -29,7 +30,7 @@ def mex_folders(sqp_folders, tmp_path_factory: pytest.TempPathFactory) -> dict[s
         folder = copies[name] = tmp_path_factory.mktemp("mex") / name
         shutil.copytree(sqp_folders[name], folder)
         result = subprocess.run([mkoctfile, "--mex", "-DMATLAB_MEX_FILE", f"{name}_mex.c",
-                                 f"{name}.c", f"{name}_casadi.c", "-o", f"{name}_mex"],
+                                 *library_sources(folder), "-o", f"{name}_mex"],
                                 cwd=folder, capture_output=True, text=True, timeout=900)
         assert result.returncode == 0, result.stdout + result.stderr
     return copies

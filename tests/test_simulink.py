@@ -8,7 +8,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from c_programs import SANITIZE, STRICT
+from c_programs import SANITIZE, STRICT, is_generated, library_sources
 from lxml import etree
 
 from conftest import ROOT, require_tool
@@ -23,13 +23,16 @@ def test_sfunctions_in_a_closed_loop_under_sanitizers(sqp_folders,
                                                       tmp_path: Path) -> None:
     cc = require_tool("cc")
     folder = sqp_folders["motor"]
-    generated = tmp_path / "motor_casadi.o"
-    subprocess.run([cc, "-std=c99", *SANITIZE, "-c", "-o", str(generated),
-                    str(folder / "motor_casadi.c")], check=True, capture_output=True)
+    objects = []
+    for source in library_sources(folder):
+        objects.append(str(tmp_path / f"{Path(source).stem}.o"))
+        subprocess.run([cc, *(["-std=c99"] if is_generated(source) else STRICT), *SANITIZE,
+                        "-c", "-o", objects[-1], str(folder / source)], check=True,
+                       capture_output=True)
     exe = tmp_path / "harness"
     build = subprocess.run([cc, *STRICT, *SANITIZE, f"-I{HARNESS}", f"-I{folder}", "-o", str(exe),
-                            str(HARNESS / "harness.c"), str(folder / "motor.c"), str(generated),
-                            "-lm"], capture_output=True, text=True)
+                            str(HARNESS / "harness.c"), *objects, "-lm"],
+                           capture_output=True, text=True)
     assert build.returncode == 0, build.stderr
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=300, cwd=folder)
     assert "FAIL" not in run.stdout, run.stdout

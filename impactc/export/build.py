@@ -156,7 +156,7 @@ def up_to_date(problem: Problem, output: Path, compiled: bool) -> bool:
         return False
     needed = set(owned_files(output) or ())
     if not compiled:  # what make would build is not there, and need not be
-        needed -= set(toolchain.make_products(problem.name, output))
+        needed -= set(toolchain.make_products(problem.name, output, data.get("sources", [])))
     if not all((output / f).exists() for f in needed if not f.endswith(".o")):
         return False
     os.utime(manifest_path)
@@ -258,7 +258,7 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
         start = time.perf_counter()
         toolchain.make(directory)
         for version in fmu.fmi_versions(targets):  # the archive holds the compiled binary
-            fmu.package(nlp, directory, version)
+            fmu.package(nlp, directory, version, view_["library_sources"])
         report.compile_time = time.perf_counter() - start
         for target in targets if smoke else []:
             for step in TARGETS[target].after_compile:
@@ -272,7 +272,7 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
         report.static_memory = machines.struct_size(directory, nlp.problem.name,
                                                     MACHINES["native"])
     # what the folder's Makefile makes is ours too, even when the user ran make later
-    products = toolchain.make_products(nlp.problem.name, directory)
+    products = toolchain.make_products(nlp.problem.name, directory, view_["library_sources"])
     files = sorted({p.name for p in directory.iterdir()} | set(products) | {MANIFEST})
     # the fingerprint of a build that did all it should: a later build of the same inputs
     # is then up to date (one whose smoke run did not solve is not)

@@ -244,15 +244,16 @@ def build_description(name: str, sources: list[str], version: int) -> bytes:
     return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
 
 
-def package(nlp: Nlp, directory: Path, version: int) -> Path:
+def package(nlp: Nlp, directory: Path, version: int, library: list[str]) -> Path:
     """<name>.fmu (3.0) or <name>_fmi2.fmu (2.0) in ``directory``, from its compiled wrapper
-    library and sources. Paths inside are relative: the archive loads anywhere."""
+    library and sources (``library``: the C files of the controller's library). Paths inside
+    are relative: the archive loads anywhere."""
     name = nlp.problem.name
     identifier = _identifier(name, version)
     wrapper = f"{name}_fmi{version}.c"
     generated = codegen.generated_stems(name, directory)
-    sources = [wrapper, f"{name}.c"] + [f"{stem}.c" for stem in generated]
-    headers = [f"{name}.h"] + [f"{stem}.h" for stem in generated] + \
+    sources = [wrapper, *library]
+    headers = [f"{name}.h", f"{name}_config.h"] + [f"{stem}.h" for stem in generated] + \
         sorted(p.name for p in directory.glob("impactc_*.[ch]") if p.is_file())
     archive = directory / archive_name(name, version)
     with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as zf:

@@ -60,7 +60,8 @@ def render_targets(view: dict[str, Any], targets: list[str], directory: Path) ->
     written = []
     for target in targets:
         info = TARGETS[target]
-        for template, output in info.templates:
+        units = view["backend_units"] if target == "c" else []
+        for template, output in [*info.templates, *units]:
             path = directory / output.format(name=view["name"], class_name=view["class_name"])
             path.write_text(environment(view["backend_templates"]).get_template(template)
                             .render(**view))
@@ -141,6 +142,12 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str, backend: Backend) -> d
         "qpsol": problem.solver.qpsol, "method": nlp.method.type,
         "integrator": nlp.method.integrator, "sample_time": problem.sample_time,
         "casadi_parts": [source[:-2] for source in code.sources],  # the generated files' stems
+        # the backend's own translation units (template, file), and their stems
+        "backend_units": list(backend.units),
+        "unit_parts": [Path(output.format(name=name)).stem for _, output in backend.units],
+        # every C file of the library: the API's, the backend's units, CasADi's
+        "library_sources": [f"{name}.c"] + [output.format(name=name) for _, output in
+                                             backend.units] + list(code.sources),
         "exports": list(problem.export),
         "fmi_versions": fmi_versions(problem.export),
         "fmu": {**fmu_view(nlp), "stubs3": FMI3_STUBS, "stubs2": FMI2_STUBS}
@@ -180,4 +187,5 @@ def manifest(nlp: Nlp, code: GeneratedCode, view_: dict[str, Any]) -> dict[str, 
         "solver": view_["solver_manifest"],
         "method": nlp.method.type, "self_contained": True, "links": ["libm"],
         "work": code.work_sizes(), "exports": list(problem.export),
+        "sources": view_["library_sources"],  # the library's C files, in the order it links them
     }

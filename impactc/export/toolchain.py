@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from impactc.errors import BuildError, EnvironmentProblem, SolverFailure
-from impactc.export import codegen
 from impactc.export.fmu import archive_name
 
 # a hello world's exit codes: its first solve did not succeed; a later step of its closed loop
@@ -77,16 +76,13 @@ def run_hello_world_python(directory: Path, name: str) -> str:
     return _smoke([sys.executable, "-B", f"hello_world_{name}.py"], directory)
 
 
-def make_products(name: str, directory: Path) -> list[str]:
-    """The files `make` builds in an exported folder: an object per C source of the library,
-    the two libraries and the hello world."""
-    stems = {name, *codegen.generated_stems(name, directory)}
-    sources = [p for p in directory.glob("*.c") if not p.name.startswith("hello_world_")
-               and p.stem in stems]
+def make_products(name: str, directory: Path, sources: list[str]) -> list[str]:
+    """The files `make` builds in an exported folder: an object per C source of the library
+    (``sources``: the manifest's), the two libraries and the hello world."""
     versions = [v for v in (3, 2) if (directory / f"{name}_fmi{v}.c").exists()]
     fmus = [f"{name}_fmi{v}{suffix}" for v in versions for suffix in (".o", ".so")] + \
         [archive_name(name, v) for v in versions]
-    return sorted([f"{p.stem}.o" for p in sources] + [f"lib{name}.a", f"lib{name}.so",
+    return sorted([f"{Path(s).stem}.o" for s in sources] + [f"lib{name}.a", f"lib{name}.so",
                                                        f"hello_world_{name}"] + fmus)
 
 

@@ -63,6 +63,9 @@ class Backend:
     functions: Callable[[Nlp], dict[str, ca.Function]]  # role -> <prefix>_cg_<role>
     view: Callable[[Nlp, GeneratedCode], dict[str, Any]]  # the backend's template values
     runtime: tuple[str, ...] = ()  # files copied as they are from `runtime_folder`
+    # its own C translation units beside the API's, compiled side by side with it:
+    # (template, output file; {name})
+    units: tuple[tuple[str, str], ...] = ()
     slots: frozenset[str] = frozenset()  # optional templates: "api.h", "bindings"
     c_api: tuple[CFunction, ...] = ()
     templates: Path = TEMPLATES  # the folder holding its c/backends/ (and python/backends/)

@@ -34,8 +34,8 @@ from impactc.frontend.problem import Problem
 from impactc.transcription.nlp import Nlp
 from impactc.transcription.stage_ocp import StageClass, StageOcp
 
-RUNTIME = ("impactc_runtime.h", "impactc_float_math.h", "impactc_dense.c", "impactc_riccati.c",
-           "impactc_qp.c", "impactc_sqp.c")
+RUNTIME = ("impactc_runtime.h", "impactc_shared.h", "impactc_float_math.h", "impactc_dense.c",
+           "impactc_riccati.c", "impactc_qp.c", "impactc_sqp.c")
 
 # the options of impactc_sqp (solver: {name: impactc_sqp, options: {...}}) and their defaults
 OPTIONS: dict[str, Any] = {
@@ -432,8 +432,7 @@ def view(nlp: Nlp, code: GeneratedCode) -> dict[str, Any]:
         "max_iter": int(options["max_iter"]),
         **_patterns(distinct), **_reads(reads), **_kept_gauss_newton(ocp, distinct, uses, reads),
         "runtime_files": list(RUNTIME),
-        "solver_manifest": {"name": "impactc_sqp", "options": options,
-                            "hessian": mode},
+        "solver_manifest": {"name": "impactc_sqp", "options": options, "hessian": mode},
         "statuses": STATUSES,
     }
 
@@ -442,6 +441,7 @@ _STRUCT, _DOUBLES = "_P", "_D"
 BACKEND = Backend(
     name="impactc_sqp", solvers=("impactc_sqp",), stands_in=1, fits=fits, functions=functions,
     view=view, runtime=RUNTIME, slots=frozenset({"api.h", "bindings"}),
+    units=(("c/backends/impactc_sqp_qp.c.j2", "{name}_qp.c"),),
     c_api=(CFunction("prepare", "ctypes.c_int", (_STRUCT,)),
            CFunction("feedback", "ctypes.c_int", (_STRUCT,)),
            CFunction("get_stages", "ctypes.c_int", (_STRUCT, _DOUBLES)),

@@ -6,6 +6,17 @@
 
 #include "impactc_runtime.h"
 
+/* A stage's number of states. Where every stage has the same, the generated solver says so
+ * (IC_FIXED_NX, defined before it includes the runtime), and it is a constant: the compiler
+ * unrolls the loops over the states and sizes the products of a stage's blocks at compile
+ * time (the motor's 2 x 2 blocks spent more on their loops than on their arithmetic). The
+ * setup refuses other sizes. */
+#ifdef IC_FIXED_NX
+#define IC_NX(nx) IC_FIXED_NX
+#else
+#define IC_NX(nx) (nx)
+#endif
+
 /* Where every stage has 8 states or more (the generated solver's IC_FIXED_NX), the products
  * with 8 rows or more take the paths below marked IC_LARGE_BLOCKS. For small stages they stay
  * out: their size test alone made the compiler stop inlining ic_gemm into the motor's recursion

@@ -25,7 +25,9 @@
  * soft, a QP always has one).
  * Multipliers follow CasADi's convention: positive at an upper bound, negative at a lower. */
 
-IC_STATIC ic_real ic_entry_value(const ic_qp_stage* s, int c, const ic_real* u, const ic_real* x) {
+#include "impactc_shared.h"
+
+IC_SHARED ic_real ic_entry_value(const ic_qp_stage* s, int c, const ic_real* u, const ic_real* x) {
   int j;
   ic_real v;
   if (c < s->nu) return u[c];
@@ -241,7 +243,7 @@ IC_STATIC int ic_qp_check_active(ic_qp* qp, ic_real tol) {
 /* The stationarity residual of the solution in the stages (its multipliers included),
  * relative to the size of the gradients: the recursion's own solution is verified too, so that
  * a nearly singular active set cannot pass for a solution. */
-IC_STATIC ic_real ic_qp_stationarity(ic_qp* qp) {
+IC_SHARED ic_real ic_qp_stationarity(ic_qp* qp) {
   int k, c, i;
   ic_real worst = 0.0, scale = 1.0;
   for (k = 0; k <= qp->N; ++k) {
@@ -694,7 +696,7 @@ IC_STATIC void ic_qp_from_interior_point(ic_qp* qp) {
 
 /* Solve the QP. warm: start from the active set in the stages (the last solution's); else
  * from the interior point. The point in u, x is where the interior point starts. */
-IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
+IC_SHARED int ic_qp_solve(ic_qp* qp, int warm) {
   int status, k;
   qp->iterations = qp->active_set_iterations = qp->used_ipm = qp->verified = 0;
   qp->take_backs = 0;
@@ -745,7 +747,7 @@ IC_STATIC int ic_qp_solve(ic_qp* qp, int warm) {
 
 /* ---- memory ---- */
 
-IC_STATIC int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const int* ng,
+IC_SHARED int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const int* ng,
                           ic_qp_stage* stages, ic_lq_stage* lq_stages, ic_arena* a) {
   int k, ne_max = 1;
   for (k = 0; k <= N; ++k) {

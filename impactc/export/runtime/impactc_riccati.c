@@ -14,16 +14,7 @@
  * factor() needs the matrices only; solve() the vectors: an interior-point method factors once
  * per iteration and solves twice (predictor, corrector). */
 
-/* A stage's number of states. Where every stage has the same, the generated solver says so
- * (IC_FIXED_NX, defined before it includes this file), and it is a constant: the compiler
- * unrolls the loops over the states and sizes the products of a stage's blocks at compile
- * time (the motor's 2 x 2 blocks spent more on their loops than on their arithmetic). The
- * setup refuses other sizes. */
-#ifdef IC_FIXED_NX
-#define IC_NX(nx) IC_FIXED_NX
-#else
-#define IC_NX(nx) (nx)
-#endif
+#include "impactc_shared.h"
 
 /* ---- factor: the matrices, backward ---- */
 
@@ -485,7 +476,7 @@ IC_STATIC int ic_lq_solve(ic_lq* lq) {
 
 /* ---- memory: every array of the recursion, cut from one caller-owned block ---- */
 
-IC_STATIC ic_real* ic_take(ic_arena* a, int n) {
+IC_SHARED ic_real* ic_take(ic_arena* a, int n) {
   ic_real* p;
   if (n < 1) n = 1;
   if (a->nd + n > a->capd) {

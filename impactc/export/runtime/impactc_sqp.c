@@ -25,6 +25,8 @@
  * 100). Only a converged solve is IC_SQP_SOLVED: an iteration or time limit, a failed line
  * search or a non-finite value never is, whatever the residuals say. */
 
+#include "impactc_shared.h"
+
 /* ---- pieces ---- */
 
 IC_STATIC int ic_sqp_relinearize(ic_sqp* sqp);
