@@ -267,7 +267,7 @@ def test_own_c_compiles_strictly_and_as_cpp(folders: dict[str, Path]) -> None:
         pytest.skip("no C++ compiler")
     folder = folders["obstacle"]
     own = [s for s in library_sources(folder) if not is_generated(s)]
-    assert own == ["obstacle.c", "obstacle_qp.c"]
+    assert own == ["obstacle.c", "obstacle_qp.c", "obstacle_sqp.c"]
     for source in (*own, "hello_world_obstacle.c"):
         sh(["cc", *STRICT, "-O2", "-fsyntax-only", source], folder)
         sh(["c++", "-x", "c++", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fsyntax-only",

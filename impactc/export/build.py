@@ -21,11 +21,12 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 
 from impactc.errors import BuildError, EnvironmentProblem, SolverFailure, UsageError
-from impactc.export import codegen, fmu, machines, toolchain
+from impactc.export import codegen, fmu, machines, object_cache, toolchain
 from impactc.export.backends import Backend, backend_for
 from impactc.export.codegen import renamed
 from impactc.export.fingerprint import fingerprint
@@ -41,6 +42,7 @@ class BuildReport:
     files: dict[str, int] = field(default_factory=dict)  # name -> bytes
     generate_time: float = 0.0
     compile_time: float = 0.0
+    reused: list[str] = field(default_factory=list)  # objects from the cache (object_cache)
     static_memory: int = 0  # bytes of one controller's struct
     footprint: list[str] = field(default_factory=list)  # on another machine: its sizes
     machine_note: str = ""  # on another machine: what was run there, or why not
@@ -56,7 +58,9 @@ class BuildReport:
             lines.append(f"  {name:32s} {size:>10,d} bytes")
         lines.append(f"generated in {self.generate_time:.2f} s"
                      + (f", compiled in {self.compile_time:.2f} s" if self.compile_time else
-                        " (not compiled: --no-compile)"))
+                        " (not compiled: --no-compile)")
+                     + (f" ({', '.join(self.reused)} as compiled before: the user's cache)"
+                        if self.reused else ""))
         lines.append(f"static memory of one controller: {self.static_memory:,d} bytes")
         lines += self.footprint + ([self.machine_note] if self.machine_note else [])
         lines.append("self-contained: yes (a C compiler and libm only)")
@@ -219,6 +223,17 @@ BOARDS = Path(__file__).resolve().parent / "boards"
 BOARD_FILES = ("impactc_mps2.ld", "impactc_mps2_startup.c")
 
 
+def _make_here(directory: Path, name: str, view_: dict[str, Any],
+               targets: list[str] | None = None) -> list[str]:
+    """make for this machine, the solver's own units taken from the user's cache where they
+    were compiled before (object_cache); returns those taken."""
+    units = [f"{part}.c" for part in view_["unit_parts"]]
+    keys, reused = object_cache.restore(directory, name, units)
+    toolchain.make(directory, targets)
+    object_cache.store(directory, keys)
+    return reused
+
+
 def common_functions(nlp: Nlp) -> dict[str, ca.Function]:
     """What the common API calls besides the backend's functions: the plant's simulator, and
     the horizon where T is an expression of parameters."""
@@ -250,13 +265,14 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
                          solver=backend.name)
     if compile_and_run and library_only:
         start = time.perf_counter()
-        toolchain.make(directory, [f"lib{nlp.problem.name}.so"])
+        report.reused = _make_here(directory, nlp.problem.name, view_,
+                                   [f"lib{nlp.problem.name}.so"])
         report.compile_time = time.perf_counter() - start
     elif compile_and_run and nlp.problem.machine != "native":
         _build_for(MACHINES[nlp.problem.machine], nlp.problem.name, directory, report, smoke)
     elif compile_and_run:
         start = time.perf_counter()
-        toolchain.make(directory)
+        report.reused = _make_here(directory, nlp.problem.name, view_)
         for version in fmu.fmi_versions(targets):  # the archive holds the compiled binary
             fmu.package(nlp, directory, version, view_["library_sources"])
         report.compile_time = time.perf_counter() - start

@@ -441,7 +441,7 @@ _STRUCT, _DOUBLES = "_P", "_D"
 BACKEND = Backend(
     name="impactc_sqp", solvers=("impactc_sqp",), stands_in=1, fits=fits, functions=functions,
     view=view, runtime=RUNTIME, slots=frozenset({"api.h", "bindings"}),
-    units=(("c/backends/impactc_sqp_qp.c.j2", "{name}_qp.c"),),
+    units=tuple((f"c/backends/impactc_sqp_{u}.c.j2", f"{{name}}_{u}.c") for u in ("qp", "sqp")),
     c_api=(CFunction("prepare", "ctypes.c_int", (_STRUCT,)),
            CFunction("feedback", "ctypes.c_int", (_STRUCT,)),
            CFunction("get_stages", "ctypes.c_int", (_STRUCT, _DOUBLES)),
