@@ -261,10 +261,12 @@ IC_STATIC void ic_block_edge(int k, const ic_operands* o, int i0, int j0, int mi
 
 /* C = alpha * op(A) op(B) + beta * C over C's blocks; lower: only the blocks that touch C's
  * lower triangle (i >= j), for a symmetric C whose upper triangle is not read. Where C has
- * 4 rows and 4 columns or more, an edge block (the last rows or columns, fewer than 4) is a
- * full block moved back over entries already done, of which only the new ones are stored:
- * the full kernel's sums are the edge's (each entry one sum in its inner index's order), at
- * a third of the instructions the edge's own loops took (the chain's 15 x 18 blocks). */
+ * 4 rows and 4 columns or more, an edge block of 2 or 3 rows and columns is a full block
+ * moved back over entries already done, of which only the new ones are stored: the full
+ * kernel's sums are the edge's (each entry one sum in its inner index's order), in fewer
+ * instructions than the edge's own loops (the chain's 15 x 18 and 18 x 18 products: its loop
+ * 1.0 % fewer); an edge of one row or column keeps them (the full block would do four times
+ * its work: the cart pendulum's 5 x 5, 2 % more). */
 IC_STATIC void ic_gemm_blocks(int m, int n, int k, const ic_operands* o, ic_real alpha,
                               ic_real beta, ic_real* C, int ldc, int lower) {
   int i0, j0;
@@ -272,15 +274,16 @@ IC_STATIC void ic_gemm_blocks(int m, int n, int k, const ic_operands* o, ic_real
   ic_real c[16];
   for (j0 = 0; j0 < n; j0 += 4) {
     int nj = n - j0 < 4 ? n - j0 : 4;
-    int jb = full && nj < 4 ? n - 4 : j0;  /* the block's first column */
     for (i0 = lower ? j0 : 0; i0 < m; i0 += 4) {
       int mi = m - i0 < 4 ? m - i0 : 4;
-      int ib = full && mi < 4 ? m - 4 : i0;
+      int shift = full && mi > 1 && nj > 1, ib, jb;  /* an edge of one: its own loops */
       if (mi == 4 && nj == 4 && alpha == 1.0 && beta == 0.0) {
         ic_block_4x4(k, o, i0, j0, C + i0 + j0 * ldc, ldc);  /* straight into C */
         continue;
       }
-      if (full) {
+      ib = shift && mi < 4 ? m - 4 : i0;  /* the block's first row and column */
+      jb = shift && nj < 4 ? n - 4 : j0;
+      if (shift) {
         ic_block_4x4(k, o, ib, jb, c, 4);
       } else {
         ic_block_edge(k, o, i0, j0, mi, nj, c);
