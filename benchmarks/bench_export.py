@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import os
 import platform
 import re
 import shutil
@@ -37,16 +38,20 @@ class Case:
     N: int | None = None        # None: the file's
     options: tuple[str, ...] = ()
     steps: int = 300
+    # built with an empty compiled cache: its runtime units compiled, not taken from the
+    # cache as every later build of the same controller takes them (object_cache)
+    cold: bool = False
 
     @property
     def label(self) -> str:
         extra = {"hessian=gauss_newton": " GN", "hessian=exact": " exact", "rti=true": " RTI"}
-        return self.solver + "".join(extra.get(o, "") for o in self.options)
+        return self.solver + "".join(extra.get(o, "") for o in self.options) + \
+            (" cold" if self.cold else "")
 
 
 def cases() -> list[Case]:
     gn = ("hessian=gauss_newton",)
-    out = []
+    out = [Case("cart_pendulum", SQP, cold=True)]
     for problem in ("motor", "cart_pendulum"):
         for N in (25, 50, 100, 200):
             out += [Case(problem, SQP, N), Case(problem, QRQP, N)]
@@ -111,7 +116,9 @@ def measure(case: Case, scratch: Path) -> Row:
     row = Row(case)
     try:
         start = time.perf_counter()
-        built = subprocess.run(build_args(case, out), cwd=ROOT, capture_output=True, text=True)
+        env = {**os.environ, "IMPACTC_CACHE": str(out / "cache")} if case.cold else None
+        built = subprocess.run(build_args(case, out), cwd=ROOT, capture_output=True, text=True,
+                               env=env)
         row.build_s = time.perf_counter() - start
         if built.returncode not in (0, 3):  # 3: built, but the smoke run did not solve
             raise subprocess.CalledProcessError(built.returncode, built.args, built.stdout,
@@ -218,9 +225,12 @@ TARGETS = (
     ("motor, median step", "motor", SQP, 50, "median_us", 0.2, "x qrqp"),
     ("cart pendulum, median step", "cart_pendulum", SQP, 40, "median_us", 0.65, "x qrqp"),
     ("chain, median step", "chain", SQP, 40, "median_us", 2.1, "x qrqp"),
-    ("cart pendulum build", "cart_pendulum", SQP, 40, "build_s", 3.0, "s"),
+    ("cart pendulum build, the first (an empty compiled cache)", "cart_pendulum", f"{SQP} cold",
+     40, "build_s", 3.0, "s"),
+    ("cart pendulum build, a rebuild (its runtime units compiled before)", "cart_pendulum", SQP,
+     40, "build_s", 3.0, "s"),
     ("cart pendulum generated C", "cart_pendulum", SQP, 40, "code_bytes", 200e3, "bytes"),
-    ("chain build", "chain", SQP, 40, "build_s", 10.0, "s"),
+    ("chain build, the first", "chain", SQP, 40, "build_s", 10.0, "s"),
     ("cart pendulum RTI, worst step / median", "cart_pendulum", f"{SQP} RTI", 40, "worst_ratio",
      5.0, "x"),
 )
@@ -388,6 +398,9 @@ def profile_table(profiles: dict[str, list[tuple[str, float]] | None]) -> list[s
 def main() -> None:
     with tempfile.TemporaryDirectory() as scratch_dir:
         scratch = Path(scratch_dir)
+        # a compiled cache of this run's own: a controller's first build compiles its runtime
+        # units, the later ones (another N, another option) take them from it
+        os.environ["IMPACTC_CACHE"] = str(scratch / "cache")
         rows = []
         for case in cases():
             rows.append(measure(case, scratch))
@@ -406,7 +419,11 @@ def main() -> None:
              "export of "
              "CasADi's sqpmethod with qrqp; impactc_sqp is impactc's own SQP (its default "
              "Hessian, `auto`; 'exact', 'GN': `--option hessian=exact`, `gauss_newton`; 'RTI': "
-             "`--option rti=true`). C bytes: the solver's sources (API, "
+             "`--option rti=true`; 'cold': built with an empty compiled cache). Builds: the "
+             "run has a compiled cache of its own, so a problem's first build compiles "
+             "impactc_sqp's QP and SQP translation units and the later ones (another N or "
+             "option) take them from it, as a user's rebuild does. C bytes: the solver's "
+             "sources (API, "
              "runtime, generated functions); static bytes: the controller's struct, all the "
              "memory a solve uses (no heap).", "", *table(rows), "",
              "## Linear in the horizon", "", *scaling(rows), "",
