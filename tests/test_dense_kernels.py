@@ -64,6 +64,28 @@ def test_gemm_equals_numpy_on_every_edge(program: Path) -> None:
                                    err_msg=f"case {i}")
 
 
+def test_symmetric_update_is_symmetric_and_right(program: Path) -> None:
+    """P += Qux'K with K = -Quu^-1 Qux (the Riccati recursion's rank-nu update): with large
+    blocks only the lower triangle is summed and mirrored, every inner length unrolled or not."""
+    rng = np.random.default_rng(9)
+    text, wants = [], []
+    for n, k in [(1, 1), (4, 2), (8, 3), (15, 3), (15, 1), (9, 2), (16, 5), (15, 0)]:
+        Qux = rng.standard_normal((k, n))
+        L = rng.standard_normal((k, k))
+        Quu = L @ L.T + k * np.eye(k)
+        K = -np.linalg.solve(Quu, Qux) if k else np.zeros((0, n))
+        S = rng.standard_normal((n, n))
+        P = S + S.T
+        wants.append(P + Qux.T @ K)
+        text.append(f"symmetric_add {n} {k}\n{numbers(Qux)}\n{numbers(K)}\n{numbers(P)}\n")
+    got = run(program, "".join(text))
+    for g, want in zip(got, wants, strict=True):
+        n = want.shape[0]
+        M = g.reshape((n, n), order="F")
+        np.testing.assert_allclose(M, want, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(M, M.T, rtol=1e-14, atol=1e-14)
+
+
 def test_symmetric_product_is_symmetric_and_right(program: Path) -> None:
     rng = np.random.default_rng(8)
     text, wants = [], []

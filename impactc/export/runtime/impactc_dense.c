@@ -379,6 +379,40 @@ IC_INLINE void ic_gemm_tn(int m, int n, int k, ic_real alpha, const ic_real* A, 
   ic_gemm(1, 0, m, n, k, alpha, A, lda, B, ldb, beta, C, ldc);
 }
 
+#ifdef IC_LARGE_BLOCKS
+/* C += A'B where A'B is symmetric and C too (the Riccati recursion's P += Qux'K, with
+ * K = -Quu^-1 Qux), A and B k x n: the lower triangle summed, each entry in the order of
+ * ic_gemm's (C's entry first, then the inner index; unrolled for k up to 3), the upper
+ * copied from it: half the multiply-adds of the whole product (the chain's rank-3 updates
+ * took 5 % of its loop's instructions) */
+IC_STATIC void ic_gemm_tn_symmetric_add(int n, int k, const ic_real* A, int lda,
+                                        const ic_real* B, int ldb, ic_real* C, int ldc) {
+  int i, j, l;
+  for (j = 0; j < n; ++j) {
+    const ic_real* b = B + j * ldb;
+    const ic_real b0 = k > 0 ? b[0] : 0.0, b1 = k > 1 ? b[1] : 0.0, b2 = k > 2 ? b[2] : 0.0;
+    for (i = j; i < n; ++i) {
+      const ic_real* a = A + i * lda;
+      ic_real s = C[i + j * ldc];
+      if (k == 3) {
+        s += a[0] * b0;
+        s += a[1] * b1;
+        s += a[2] * b2;
+      } else if (k == 2) {
+        s += a[0] * b0;
+        s += a[1] * b1;
+      } else if (k == 1) {
+        s += a[0] * b0;
+      } else {
+        for (l = 0; l < k; ++l) s += a[l] * b[l];
+      }
+      C[i + j * ldc] = s;
+      C[j + i * ldc] = s;
+    }
+  }
+}
+#endif
+
 /* C = A'B for a symmetric result (B = P A with P symmetric), A k x n: the lower triangle
  * computed, the upper copied from it */
 IC_STATIC void ic_gemm_tn_symmetric(int n, int k, const ic_real* A, int lda, const ic_real* B,

@@ -228,7 +228,11 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   /* P = Qxx + K'Quu K + K'Qux + Qux'K; where K = -Quu^-1 Qux on the free controls and 0 on
    * the fixed (no rows, or only controls' bounds), that is Qxx + Qux'K */
   if (nu > 0 && nx > 0 && (s->box || s->m == 0)) {
-    ic_gemm_tn(nx, nx, nu, 1.0, s->Qux, nu, s->K, nu, 1.0, s->P, nx);
+#ifdef IC_LARGE_BLOCKS
+    ic_gemm_tn_symmetric_add(nx, nu, s->Qux, nu, s->K, nu, s->P, nx);
+#else
+    ic_gemm_tn(nx, nx, nu, 1.0, s->Qux, nu, s->K, nu, 1.0, s->P, nx);  /* small: inline */
+#endif
   } else if (nu > 0 && nx > 0) {
     ic_real* QK = lq->work;  /* nu x nx */
     ic_gemm(0, 0, nu, nx, nu, 1.0, s->Quu, nu, s->K, nu, 0.0, QK, nu);

@@ -4,6 +4,8 @@
  * Input: a sequence of operations, each a word and its numbers:
  *   gemm ta tb m n k alpha beta, then A, B, C    C = alpha op(A) op(B) + beta C
  *   symmetric n k, then A (k x n), B (k x n)     C = A'B, its lower triangle mirrored
+ *   symmetric_add n k, then A, B (k x n), C      C += A'B (A'B and C symmetric), where
+ *                                               the runtime has large blocks
  *   gemv_t m n alpha beta, then A (m x n), x, y  y = alpha A'x + beta y
  *   gemv_n m n alpha beta, then A (m x n), x, y  y = alpha A x + beta y
  * every matrix column-major with a leading dimension one more than its rows (so that a
@@ -57,6 +59,17 @@ int main(void) {
       read_matrix(A, k, n);
       read_matrix(B, k, n);
       ic_gemm_tn_symmetric(n, k, A, k + 1, B, k + 1, C, n + 1);
+      print_matrix(C, n, n);
+    } else if (strcmp(word, "symmetric_add") == 0) {
+      int n = read_int(), k = read_int();
+      read_matrix(A, k, n);
+      read_matrix(B, k, n);
+      read_matrix(C, n, n);
+#ifdef IC_LARGE_BLOCKS
+      ic_gemm_tn_symmetric_add(n, k, A, k + 1, B, k + 1, C, n + 1);
+#else
+      ic_gemm_tn(n, n, k, 1.0, A, k + 1, B, k + 1, 1.0, C, n + 1);
+#endif
       print_matrix(C, n, n);
     } else if (strcmp(word, "gemv_t") == 0 || strcmp(word, "gemv_n") == 0) {
       int m = read_int(), n = read_int(), i, transposed = word[5] == 't';
