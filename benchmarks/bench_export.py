@@ -297,13 +297,14 @@ def scaling(rows: list[Row]) -> list[str]:
 CLOSING = [
     "What would close the missed targets, from the profile below and this round's trials:",
     "",
-    "- the chain (callgrind, its 300-step loop, 1,634 M instructions, 1,646 M at this round's "
+    "- the chain (callgrind, its 300-step loop, 1,592 M instructions, 1,646 M at this round's "
     "start): the Jacobians with the Gauss-Newton Hessian 28 % of the instructions, the exact "
-    "Hessian of the transient's later iterations 11 %, the Riccati factorization 30 %, A x 8 %. "
+    "Hessian of the transient's later iterations 11 %, the Riccati factorization 28 %, A x 8 %. "
     "The factorization's 4 x 4 blocks already run at about 2.3 instructions a multiply-add "
     "(GCC pairs them in SSE2 lanes; x86-64's baseline has no fused multiply-add); this round "
     "their edges of 2 or 3 rows or columns became full blocks moved back over entries already "
-    "done (-0.7 %, bit-identical). What is left is the arithmetic at SSE2's width: the whole "
+    "done (-0.7 %, bit-identical) and the rank-3 update of P is summed in one triangle "
+    "(-2.5 %). What is left is the arithmetic at SSE2's width: the whole "
     "export at -O2 -march=native (AVX2) ran 4-5 % faster (pinned, interleaved, bit-identical: "
     "-std=c99 does not contract), CasADi's functions at -O2 instead of -O1 save 1.3 % of the "
     "instructions for 1.5 times the chain's compilation, a square-root Riccati about a fifth "
