@@ -102,10 +102,12 @@ def timing_program(problem: str, out: Path, debug: bool = False) -> Path:
     common = ["cc", "-O2", "-std=c99", f"-DPREFIX={problem}", f'-DHEADER="{problem}.h"',
               f"-I{out}", f"-I{HERE}", "-o", str(exe), str(HERE / "closed_loop_timing.c")]
     if debug:
-        # not inlined, so that every instruction is counted in the function it belongs to
-        generated = [str(p) for p in sorted(out.glob(f"{problem}_casadi*.c"))]
-        sh(common[:2] + ["-g", "-fno-inline"] + common[2:] + [str(out / f"{problem}.c"),
-                                                              *generated, "-lm"], out)
+        # not inlined, so that every instruction is counted in the function it belongs to;
+        # the library's C files as its manifest lists them (the API, the runtime's units,
+        # CasADi's)
+        sources = json.loads((out / "manifest.json").read_text())["sources"]
+        sh(common[:2] + ["-g", "-fno-inline"] + common[2:] + [str(out / s) for s in sources] +
+           ["-lm"], out)
     else:
         sh(common + [str(out / f"lib{problem}.a"), "-lm"], out)
     return exe
@@ -172,10 +174,10 @@ PHASES = (  # (what, the function whose inclusive cost it is)
     ("derivatives: values and Jacobians (CasADi-generated)", "ic_sqp_linearize"),
     ("derivatives: Hessians (CasADi-generated)", "ic_sqp_hessian"),
     ("KKT residuals of the convergence test", "ic_sqp_residuals"),
-    ("the QP (all of it)", "ic_qp_solve"),
+    ("the QP (all of it)", "{problem}_ic_qp_solve"),
     ("  of which Riccati factorization", "ic_lq_factor"),
     ("  of which Riccati solves", "ic_lq_solve"),
-    ("  of which the QP's self-check (stationarity)", "ic_qp_stationarity"),
+    ("  of which the QP's self-check (stationarity)", "{problem}_ic_qp_stationarity"),
     ("the line search (trial evaluations included)", "ic_sqp_line_search"),
     ("dense kernels, wherever called (gemm, gemv, copies, Cholesky)", "ic_gemm|ic_gemm_tn|"
      "ic_gemv_n|ic_gemv_t|ic_copy|ic_fill|ic_potrf|ic_potrs"),
