@@ -5,8 +5,10 @@ object (flags, the runtime's text, a header of the user's) is compiled."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -72,3 +74,14 @@ def test_the_key_sees_the_runtime_and_refuses_a_users_header(cache: Path, tmp_pa
     assert all(edited[o] != keys[o] for o in UNITS)
     monkeypatch.setenv("CFLAGS", '-O2 -DIMPACTC_USER_CONFIG=\\"board.h\\"')
     assert object_cache._keys(folder, "motor", units) == {}
+
+
+def test_a_missing_compiler_is_reported_not_cached(cache: Path, tmp_path: Path) -> None:
+    """The key asks the compiler for its version: where there is none, nothing is cached and
+    the build says what is missing (exit 2), as without the units."""
+    result = subprocess.run([sys.executable, "-m", "impactc", "build", "problems/motor.yaml",
+                             "--solver", "impactc_sqp", "-o", str(tmp_path / "motor")],
+                            cwd=ROOT, capture_output=True, text=True, timeout=300,
+                            env={**os.environ, "CC": "/nonexistent/cc"})
+    assert result.returncode == 2 and "no C compiler: '/nonexistent/cc'" in result.stderr
+    assert not (cache / "objects").exists() or not list((cache / "objects").iterdir())

@@ -33,14 +33,24 @@ def _folder() -> Path:
     return cache_root() / "objects"
 
 
+def _output(command: list[str], directory: Path | None = None) -> str | None:
+    """A command's output; None where it is not there or fails (then nothing is cached, and
+    make reports what is missing)."""
+    try:
+        result = subprocess.run(command, cwd=directory, capture_output=True, text=True,
+                                timeout=60)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return result.stdout if result.returncode == 0 else None
+
+
 def _commands(directory: Path, objects: list[str]) -> dict[str, str]:
     """Each object's compile command, as `make` would run it in the folder (-n: nothing runs)."""
-    result = subprocess.run(["make", "-n", "-B", *objects], cwd=directory, capture_output=True,
-                            text=True, timeout=60)
-    if result.returncode != 0:
+    output = _output(["make", "-n", "-B", *objects], directory)
+    if output is None:
         return {}
     commands = {}
-    for line in result.stdout.splitlines():
+    for line in output.splitlines():
         for obj in objects:
             if re.search(rf"-o {re.escape(obj)}(\s|$)", line):
                 commands[obj] = line.strip()
@@ -48,9 +58,11 @@ def _commands(directory: Path, objects: list[str]) -> dict[str, str]:
 
 
 def _compiler_version(command: str) -> str:
-    result = subprocess.run([command.split()[0], "--version"], capture_output=True, text=True,
-                            timeout=30)
-    return result.stdout if result.returncode == 0 else ""
+    """What the command's compiler says of its version: every word before the first flag
+    (so that a wrapper's compiler is asked, `ccache gcc --version`)."""
+    words = command.split()
+    compiler = words[:next((i for i, w in enumerate(words) if w.startswith("-")), len(words))]
+    return (_output([*compiler, "--version"]) or "") if compiler else ""
 
 
 def _keys(directory: Path, name: str, units: list[str]) -> dict[str, str]:
