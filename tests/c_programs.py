@@ -30,6 +30,17 @@ def is_generated(source: str) -> bool:
     return "_casadi" in source
 
 
+def compile_library(folder: Path, out: Path, flags: list[str]) -> list[str]:
+    """Each of the folder's library sources compiled into ``out`` with ``flags`` (ours
+    strictly, CasADi's to the standard): the objects."""
+    objects = []
+    for source in library_sources(folder):
+        objects.append(str(out / f"{Path(source).stem}.o"))
+        sh(["cc", *(["-std=c99"] if is_generated(source) else STRICT), *flags, "-c", "-o",
+            objects[-1], str(folder / source)], folder)
+    return objects
+
+
 def sh(command: list[str], cwd: Path, timeout: float = 600) -> str:
     result = subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=timeout)
     assert result.returncode == 0, result.stdout + result.stderr

@@ -109,7 +109,17 @@ def test_own_c_compiles_strictly_and_as_cpp(exported: dict[str, Path]) -> None:
             source], folder)
 
 
-def test_two_controllers_in_one_program(exported: dict[str, Path], tmp_path: Path) -> None:
+# the folders of either backend: the sqpmethod export (one translation unit) and impactc_sqp's
+# (the runtime's QP and SQP in units of their own, whose shared functions carry the prefix);
+# a solution's tolerance against the reference solve
+BACKENDS = [pytest.param("exported", 1e-9, id="sqpmethod"),
+            pytest.param("sqp_folders", 1e-6, id="impactc_sqp")]
+
+
+@pytest.mark.parametrize("folders, tolerance", BACKENDS)
+def test_two_controllers_in_one_program(folders: str, tolerance: float, tmp_path: Path,
+                                        request: pytest.FixtureRequest) -> None:
+    exported = request.getfixturevalue(folders)
     motor, pendulum = exported["motor"], exported["pendulum"]
     exe = tmp_path / "two"
     sh(["cc", *STRICT, "-O2", f"-I{motor}", f"-I{pendulum}", "-o", str(exe),
@@ -119,18 +129,26 @@ def test_two_controllers_in_one_program(exported: dict[str, Path], tmp_path: Pat
     values = dict(line.rsplit(" ", 1) for line in out.splitlines())
     nlp = nlp_of("motor")
     p = nlp.parameter_vector({"x_meas": [0.1, 0]})
-    assert float(values["motor a u0"]) == pytest.approx(Solver(nlp).solve(p).U[0, 0], abs=1e-9)
-    assert float(values["motor b u0"]) == pytest.approx(Solver(nlp).solve().U[0, 0], abs=1e-9)
+    assert float(values["motor a u0"]) == pytest.approx(Solver(nlp).solve(p).U[0, 0],
+                                                        abs=tolerance)
+    assert float(values["motor b u0"]) == pytest.approx(Solver(nlp).solve().U[0, 0],
+                                                        abs=tolerance)
     assert float(values["pendulum pos0"]) == pytest.approx(0.5, abs=1e-12)
 
 
-@pytest.mark.parametrize("name", ["motor", "cart_pendulum_dae"])
-def test_exported_symbols_all_carry_the_prefix(name: str, exported: dict[str, Path]) -> None:
-    out = sh(["nm", "-g", "--defined-only", f"lib{name}.a"], exported[name])
+@pytest.mark.parametrize("name, folders", [("motor", "exported"),
+                                           ("cart_pendulum_dae", "exported"),
+                                           ("cart_pendulum", "sqp_folders")])
+def test_exported_symbols_all_carry_the_prefix(name: str, folders: str,
+                                               request: pytest.FixtureRequest) -> None:
+    out = sh(["nm", "-g", "--defined-only", f"lib{name}.a"],
+             request.getfixturevalue(folders)[name])
     symbols = [line.split()[-1] for line in out.splitlines() if re.match(r"^[0-9a-f]+ [A-Z] ",
                                                                          line)]
     assert symbols and all(s.startswith(f"{name}_") for s in symbols), \
         [s for s in symbols if not s.startswith(f"{name}_")]
+    if folders == "sqp_folders":  # what one runtime unit calls in another, under the prefix
+        assert f"{name}_ic_qp_solve" in symbols and f"{name}_solve" in symbols
 
 
 def test_self_contained_libm_only(exported: dict[str, Path]) -> None:

@@ -6,7 +6,6 @@ optimum; heap use, sanitizers, the C API contract and the RTI phases are checked
 from __future__ import annotations
 
 import json
-import re
 import shutil
 import subprocess
 import sys
@@ -19,6 +18,7 @@ from c_programs import (
     SANITIZE,
     STRICT,
     beside,
+    compile_library,
     is_generated,
     library_sources,
     loop_program,
@@ -240,11 +240,7 @@ def test_clean_under_address_and_undefined_behaviour_sanitizers(name: str,
     folder = folders[name]
     exe = tmp_path / "loop_sanitized"
     flags = SANITIZE
-    objects = []
-    for source in library_sources(folder):
-        objects.append(str(tmp_path / f"{Path(source).stem}.o"))
-        sh(["cc", *(["-std=c99"] if is_generated(source) else STRICT), *flags, "-c", "-o",
-            objects[-1], str(folder / source)], folder)
+    objects = compile_library(folder, tmp_path, flags)
     sh(["cc", *STRICT, *flags, f"-DPREFIX={name}", f'-DHEADER="{name}.h"', f"-I{folder}", "-o",
         str(exe), str(C_TESTS / "run_loop.c"), *objects, "-lm"], folder)
     result = subprocess.run([str(exe), "20"], cwd=folder, capture_output=True, text=True,
@@ -272,34 +268,6 @@ def test_own_c_compiles_strictly_and_as_cpp(folders: dict[str, Path]) -> None:
         sh(["cc", *STRICT, "-O2", "-fsyntax-only", source], folder)
         sh(["c++", "-x", "c++", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fsyntax-only",
             source], folder)
-
-
-def test_the_library_defines_only_symbols_of_its_prefix(folders: dict[str, Path]) -> None:
-    """The QP is a translation unit of its own: what the SQP's unit calls in it is external,
-    under the controller's names (impactc_shared.h), and nothing else is."""
-    folder = folders["cart_pendulum"]
-    out = sh(["nm", "-g", "--defined-only", "libcart_pendulum.a"], folder)
-    symbols = [line.split()[-1] for line in out.splitlines()
-               if re.match(r"^[0-9a-f]+ [A-Z] ", line)]
-    assert "cart_pendulum_ic_qp_solve" in symbols and "cart_pendulum_solve" in symbols
-    assert [s for s in symbols if not s.startswith("cart_pendulum_")] == []
-
-
-def test_two_controllers_in_one_program(tmp_path: Path, folders: dict[str, Path]) -> None:
-    """Two impactc_sqp controllers link into one program (each with its QP's unit) and keep
-    their memory apart: the motor's second instance, never given x, solves from x_meas = 0."""
-    motor, pendulum = folders["motor"], folders["pendulum"]
-    exe = tmp_path / "two"
-    sh(["cc", *STRICT, "-O2", f"-I{motor}", f"-I{pendulum}", "-o", str(exe),
-        str(C_TESTS / "two_controllers.c"), str(motor / "libmotor.a"),
-        str(pendulum / "libpendulum.a"), "-lm"], tmp_path)
-    values = dict(line.rsplit(" ", 1) for line in sh([str(exe)], tmp_path).splitlines())
-    nlp = compile_nlp(ROOT / "problems" / "motor.yaml", Overrides(solver="ipopt"))
-    ipopt = Solver(nlp)
-    assert float(values["motor a u0"]) == pytest.approx(
-        ipopt.solve(nlp.parameter_vector({"x_meas": [0.1, 0]})).U[0, 0], abs=1e-6)
-    assert float(values["motor b u0"]) == pytest.approx(ipopt.solve().U[0, 0], abs=1e-6)
-    assert float(values["pendulum pos0"]) == pytest.approx(0.5, abs=1e-12)
 
 
 def test_generated_code_does_not_grow_with_the_horizon(tmp_path: Path) -> None:

@@ -8,7 +8,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from c_programs import SANITIZE, STRICT, is_generated, library_sources
+from c_programs import SANITIZE, STRICT, compile_library
 from lxml import etree
 
 from conftest import ROOT, require_tool
@@ -23,12 +23,7 @@ def test_sfunctions_in_a_closed_loop_under_sanitizers(sqp_folders,
                                                       tmp_path: Path) -> None:
     cc = require_tool("cc")
     folder = sqp_folders["motor"]
-    objects = []
-    for source in library_sources(folder):
-        objects.append(str(tmp_path / f"{Path(source).stem}.o"))
-        subprocess.run([cc, *(["-std=c99"] if is_generated(source) else STRICT), *SANITIZE,
-                        "-c", "-o", objects[-1], str(folder / source)], check=True,
-                       capture_output=True)
+    objects = compile_library(folder, tmp_path, SANITIZE)
     exe = tmp_path / "harness"
     build = subprocess.run([cc, *STRICT, *SANITIZE, f"-I{HARNESS}", f"-I{folder}", "-o", str(exe),
                             str(HARNESS / "harness.c"), *objects, "-lm"],

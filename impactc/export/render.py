@@ -96,6 +96,7 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str, backend: Backend) -> d
         "u_traj": model.nu * N, "z_traj": model.nz * (N + 1), "xc": xc_count,
         "nparam": len(params), "iw": work["iw"], "w": work["w"]}.items()}
     name = problem.name
+    units = [Path(output.format(name=name)).stem for _, output in backend.units]
     result = {
         "banner": BANNER.format(version=__version__, source=source_name),
         "name": name, "NAME": name.upper(), "class_name": class_name(name),
@@ -144,10 +145,9 @@ def view(nlp: Nlp, code: GeneratedCode, source_name: str, backend: Backend) -> d
         "casadi_parts": [source[:-2] for source in code.sources],  # the generated files' stems
         # the backend's own translation units (template, file), and their stems
         "backend_units": list(backend.units),
-        "unit_parts": [Path(output.format(name=name)).stem for _, output in backend.units],
+        "unit_parts": units,
         # every C file of the library: the API's, the backend's units, CasADi's
-        "library_sources": [f"{name}.c"] + [output.format(name=name) for _, output in
-                                             backend.units] + list(code.sources),
+        "library_sources": [f"{name}.c", *(f"{u}.c" for u in units), *code.sources],
         "exports": list(problem.export),
         "fmi_versions": fmi_versions(problem.export),
         "fmu": {**fmu_view(nlp), "stubs3": FMI3_STUBS, "stubs2": FMI2_STUBS}
