@@ -177,7 +177,7 @@ PHASES = (  # (what, the function whose inclusive cost it is)
     ("the QP (all of it)", "{problem}_ic_qp_solve"),
     ("  of which Riccati factorization", "ic_lq_factor"),
     ("  of which Riccati solves", "ic_lq_solve"),
-    ("  of which the QP's self-check (stationarity)", "{problem}_ic_qp_stationarity"),
+    ("  of which the QP's self-check (where nearly singular)", "{problem}_ic_qp_stationarity"),
     ("the line search (trial evaluations included)", "ic_sqp_line_search"),
     ("dense kernels, wherever called (gemm, gemv, copies, Cholesky)", "ic_gemm|ic_gemm_tn|"
      "ic_gemv_n|ic_gemv_t|ic_copy|ic_fill|ic_potrf|ic_potrs"),

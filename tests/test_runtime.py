@@ -302,6 +302,45 @@ def test_an_inconsistent_update_is_taken_back_not_left_to_the_interior_point(
         np.testing.assert_allclose(mu, ref["mu"], atol=1e-7 * (1 + np.abs(ref["mu"]).max()))
 
 
+def twin_controls_qp(gap: float) -> list:
+    """Two controls of one effect (equal columns of B) whose own Hessian [[1, 1 - gap],
+    [1 - gap, 1]] nearly agrees: the recursion's Quu is singular but for gap along u1 - u2,
+    its second Cholesky pivot about gap of its diagonal; the gradient is the same in both, so
+    that the optimum splits the effect evenly. The controls are free, x_0 is fixed."""
+    stages = random_qp(np.random.default_rng(11), 6, 2, 2, 0, width=0.5)
+    for s in stages[:-1]:
+        s.R = np.array([[1.0, 1.0 - gap], [1.0 - gap, 1.0]])
+        s.S = np.zeros((2, 2))
+        s.r = np.full(2, s.r[0])
+        s.B = np.repeat(s.B[:, :1], 2, axis=1)
+        s.lb[:2], s.ub[:2] = -np.inf, np.inf
+    return stages
+
+
+@pytest.mark.parametrize("gap, checked", [(0.5, False), (1e-10, True)])
+def test_the_qps_own_check_runs_where_its_factorization_is_nearly_singular(
+        qp_program: Path, gap: float, checked: bool) -> None:
+    """The recursion's solution is checked against its KKT conditions only where a pivot of
+    its factorization kept less than sqrt(eps) of its own size: every active-set solve of the
+    nearly singular twin controls is checked, none of the well-conditioned ones (a check the
+    runtime skipped or always ran fails here); both reach clarabel's optimum."""
+    stages = twin_controls_qp(gap)
+    dense = dense_qp(stages)
+    ref = solve_clarabel(dense)
+    assert ref["status"] == "Solved"
+    solves = run_qp(qp_program, stages)
+    for label in ("cold", "warm"):
+        solve = solves[label]
+        assert solve["status"] == 0, (label, solve)
+        assert solve["as"] >= 1
+        assert solve["checks"] == (solve["as"] if checked else 0), (label, solve)
+        z, dyn, mu = c_vectors(solve, stages)
+        assert qp_stationarity(dense, z, dyn, mu) < 1e-9
+        u = np.array([solve["u"][k] for k in range(len(stages) - 1)])
+        np.testing.assert_allclose(u[:, 0], u[:, 1], atol=1e-5)  # the even split
+        np.testing.assert_allclose(z, ref["x"], atol=1e-5 * (1 + np.abs(ref["x"]).max()))
+
+
 def test_qp_with_crossed_bounds_is_infeasible(qp_program: Path) -> None:
     stages = random_qp(np.random.default_rng(1), 4, 2, 1, 0)
     stages[2].lb[0], stages[2].ub[0] = 1.0, -1.0

@@ -485,13 +485,15 @@ IC_STATIC void ic_symmetrize(int n, ic_real* A, int lda) {
  * positive definite. (Relative to its own column, so that a variable of any scale has its
  * curvature, and an interior point's late matrices, whose barrier terms span many orders of
  * magnitude, are not refused for one large entry elsewhere; a nearly singular active set is
- * caught by the QP's check of its solution instead.) */
-IC_STATIC int ic_potrf(int n, ic_real* A, int lda) {
+ * caught by the QP's check of its solution instead, which runs where a pivot kept less than
+ * IC_WELL_CONDITIONED of its diagonal.) *smallest: the least such fraction so far. */
+IC_STATIC int ic_potrf(int n, ic_real* A, int lda, ic_real* smallest) {
   int i, j, l;
   for (j = 0; j < n; ++j) {
     ic_real d = A[j + j * lda], own = fabs(d);
     for (l = 0; l < j; ++l) d -= A[j + l * lda] * A[j + l * lda];
     if (!(d > IC_PIVOT_TOL * own) || !(d > 0.0)) return j + 1;
+    if (d < *smallest * own) *smallest = d / own;
     d = sqrt(d);
     A[j + j * lda] = d;
     for (i = j + 1; i < n; ++i) {
@@ -611,6 +613,15 @@ IC_STATIC int ic_geqp3(int m, int n, ic_real* A, int lda, int* perm, ic_real* ta
     }
   }
   return rank;
+}
+
+/* ic_geqp3's kept pivots: *smallest gets the last one's |r_kk| / |r_11| where that is
+ * smaller (the pivoting orders them by size) */
+IC_STATIC void ic_kept_pivots(const ic_real* R, int ldr, int rank, ic_real* smallest) {
+  ic_real ratio;
+  if (rank < 2) return;
+  ratio = fabs(R[(rank - 1) * (ldr + 1)]) / fabs(R[0]);
+  if (ratio < *smallest) *smallest = ratio;
 }
 
 /* Q (m x m) from the first `count` reflectors of ic_geqp3 */

@@ -305,7 +305,12 @@ IC_STATIC int ic_qp_active_set(ic_qp* qp, int max_iter) {
     }
     take_back = 0;
     if (status != IC_QP_SOLVED) return status;
-    if (!(ic_qp_stationarity(qp) <= 1e3 * qp->tol)) return IC_QP_NOT_CONVEX;
+    /* the recursion's solution checked where its factorization was nearly singular (a
+     * well-conditioned one solves to about IC_EPS / IC_WELL_CONDITIONED) */
+    if (qp->lq.conditioning < IC_WELL_CONDITIONED) {
+      ++qp->checks;
+      if (!(ic_qp_stationarity(qp) <= 1e3 * qp->tol)) return IC_QP_NOT_CONVEX;
+    }
     if (ic_qp_check_active(qp, qp->tol)) return IC_QP_SOLVED;
     status = IC_QP_MAX_ITER;
   }
@@ -699,7 +704,7 @@ IC_STATIC void ic_qp_from_interior_point(ic_qp* qp) {
 IC_SHARED int ic_qp_solve(ic_qp* qp, int warm) {
   int status, k;
   qp->iterations = qp->active_set_iterations = qp->used_ipm = qp->verified = 0;
-  qp->take_backs = 0;
+  qp->take_backs = qp->checks = 0;
   if ((status = ic_qp_classify(qp)) != IC_QP_SOLVED) return status;
   if (warm && !qp->any_soft) {
     status = ic_qp_active_set(qp, qp->max_active_set);

@@ -49,7 +49,8 @@ IC_STATIC void ic_stack_rows(const ic_lq_stage* s, const ic_lq_stage* next, int 
 
 /* The rows that u cannot satisfy, W' Gx with W = perm [-X12; I], compressed to the
  * independent ones (the next-earlier stage sees at most nx of them). */
-IC_STATIC int ic_propagate(ic_lq_stage* s, const ic_real* gx, ic_real* work) {
+IC_STATIC int ic_propagate(ic_lq_stage* s, const ic_real* gx, ic_real* work,
+                           ic_real* conditioning) {
   int i, j, l, m = s->m, r = s->rank, nrest = m - r;
   ic_real* t = work;  /* the propagated rows, transposed: nx x nrest */
   for (i = 0; i < nrest; ++i) {
@@ -78,6 +79,7 @@ IC_STATIC int ic_propagate(ic_lq_stage* s, const ic_real* gx, ic_real* work) {
       ic_real* keep = w + nrest;
       ic_copy(IC_NX(s->nx) * nrest, t, keep);
       rk = ic_geqp3(IC_NX(s->nx), nrest, t, IC_NX(s->nx), s->perm_h, tau, w, IC_RANK_TOL);
+      ic_kept_pivots(t, IC_NX(s->nx), rk, conditioning);
       for (i = 0; i < rk; ++i) {
         for (j = 0; j < IC_NX(s->nx); ++j)
           s->H[i + j * IC_NX(s->nx)] = keep[j + s->perm_h[i] * IC_NX(s->nx)];
@@ -121,11 +123,11 @@ IC_STATIC int ic_box_rows(ic_lq_stage* s, const ic_lq_stage* next, int ld_rows) 
 }
 
 /* The fast path's factor: K = -Quu_FF^-1 Qux_F on the free controls F, 0 on the fixed */
-IC_STATIC int ic_factor_box(ic_lq_stage* s) {
+IC_STATIC int ic_factor_box(ic_lq_stage* s, ic_real* conditioning) {
   int nu = s->nu, nx = IC_NX(s->nx), nf = nu - s->rank, a, b, j;
   for (b = 0; b < nf; ++b)
     for (a = 0; a < nf; ++a) s->Lyy[a + b * nf] = s->Quu[s->perm_h[a] + s->perm_h[b] * nu];
-  if (nf > 0 && ic_potrf(nf, s->Lyy, nf)) return IC_NOT_CONVEX;
+  if (nf > 0 && ic_potrf(nf, s->Lyy, nf, conditioning)) return IC_NOT_CONVEX;
   ic_fill(nu * nx, 0.0, s->K);
   for (j = 0; j < nx; ++j) {
     ic_real* col = s->X12;  /* scratch: nf entries */
@@ -163,13 +165,14 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   s->rank = 0;
   s->box = s->ne > 0 && nu > 0 && ic_box_rows(s, next, lq->ld_rows);
   if (s->box) {
-    int status = ic_factor_box(s);
+    int status = ic_factor_box(s, &lq->conditioning);
     s->mh = 0;
     if (status != IC_OK) return status;
   } else if (s->m > 0) {
     ic_stack_rows(s, next, lq->ld_rows, gx);
     if (nu > 0) {
       s->rank = ic_geqp3(nu, s->m, s->Fu, nu, s->perm, s->tau, lq->work, IC_RANK_TOL);
+      ic_kept_pivots(s->Fu, nu, s->rank, &lq->conditioning);
       ic_orgqr(nu, s->rank, s->Fu, nu, s->tau, s->Qh, nu);
       /* X12 = R11^-1 R12: r x (m - r), leading dimension nu */
       for (j = 0; j < s->m - s->rank; ++j) {
@@ -179,7 +182,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
     } else {
       for (i = 0; i < s->m; ++i) s->perm[i] = i;
     }
-    ic_propagate(s, gx, lq->work);
+    ic_propagate(s, gx, lq->work, &lq->conditioning);
   } else {
     s->mh = 0;
   }
@@ -189,7 +192,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   } else if (s->m == 0) {
     /* no rows: the plain Riccati step, K = -Quu^-1 Qux */
     ic_copy(nu * nu, s->Quu, s->Lyy);
-    if (nu > 0 && ic_potrf(nu, s->Lyy, nu)) return IC_NOT_CONVEX;
+    if (nu > 0 && ic_potrf(nu, s->Lyy, nu, &lq->conditioning)) return IC_NOT_CONVEX;
     ic_copy(nu * nx, s->Qux, s->K);
     ic_potrs_mat(nu, nx, s->Lyy, nu, s->K, nu);
     for (i = 0; i < nu * nx; ++i) s->K[i] = -s->K[i];
@@ -213,7 +216,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
       ic_real* QQ = Qyx + free_u * (nx > 0 ? nx : 1);  /* nu x free_u */
       ic_gemm(0, 0, nu, free_u, nu, 1.0, s->Quu, nu, Q2, nu, 0.0, QQ, nu);
       ic_gemm(1, 0, free_u, free_u, nu, 1.0, Q2, nu, QQ, nu, 0.0, s->Lyy, free_u);
-      if (ic_potrf(free_u, s->Lyy, free_u)) return IC_NOT_CONVEX;
+      if (ic_potrf(free_u, s->Lyy, free_u, &lq->conditioning)) return IC_NOT_CONVEX;
       /* Qyx = Q2'(Quu G + Qux); K = G - Q2 Qyy^-1 Qyx */
       ic_copy(nu * nx, s->Qux, T);
       ic_gemm(0, 0, nu, nx, nu, 1.0, s->Quu, nu, G, nu, 1.0, T, nu);
@@ -256,6 +259,7 @@ IC_STATIC int ic_factor_initial(ic_lq* lq) {
       for (j = 0; j < nx; ++j) lq->F0[j + i * nx] = s->H[i + j * nx];
     }
     lq->rank0 = ic_geqp3(nx, mh, lq->F0, nx, lq->perm0, lq->tau0, lq->work, IC_RANK_TOL);
+    ic_kept_pivots(lq->F0, nx, lq->rank0, &lq->conditioning);
   }
   ic_orgqr(nx, lq->rank0, lq->F0, nx, lq->tau0, lq->Q0, nx);
   free_x = nx - lq->rank0;
@@ -264,13 +268,14 @@ IC_STATIC int ic_factor_initial(ic_lq* lq) {
     ic_real* PQ = lq->work;
     ic_gemm(0, 0, nx, free_x, nx, 1.0, s->P, nx, Q2, nx, 0.0, PQ, nx);
     ic_gemm(1, 0, free_x, free_x, nx, 1.0, Q2, nx, PQ, nx, 0.0, lq->L0, free_x);
-    if (ic_potrf(free_x, lq->L0, free_x)) return IC_NOT_CONVEX;
+    if (ic_potrf(free_x, lq->L0, free_x, &lq->conditioning)) return IC_NOT_CONVEX;
   }
   return IC_OK;
 }
 
 IC_STATIC int ic_lq_factor(ic_lq* lq) {
   int k, status;
+  lq->conditioning = 1.0;
   for (k = lq->N; k >= 0; --k) {
     if ((status = ic_factor_stage(lq, k)) != IC_OK) return status;
   }

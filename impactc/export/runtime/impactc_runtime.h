@@ -66,6 +66,10 @@ IC_INLINE ic_real ic_min(ic_real a, ic_real b) { return a < b || a != a ? a : b;
 #define IC_CONSISTENCY_TOL IC_SQRT_EPS
 /* a Cholesky pivot below this, relative to its column's own size, is not positive: 1.4e-14 */
 #define IC_PIVOT_TOL (64 * IC_EPS)
+/* a factorization whose every pivot kept this much of its own size (Cholesky's of its
+ * diagonal, a QR's of its first) solves to about IC_EPS / IC_WELL_CONDITIONED, well inside
+ * the QP's check of its solution (1e3 x its tolerance): the check is skipped */
+#define IC_WELL_CONDITIONED IC_SQRT_EPS
 
 enum { IC_OK = 0, IC_NOT_CONVEX = 1, IC_INCONSISTENT = 2 };
 
@@ -100,6 +104,9 @@ typedef struct {
   ic_real *F0, *tau0, *Q0, *L0;   /* QR of H_0' (nx x mh), Q (nx x nx), chol of the rest */
   int *perm0;
   int rank0;
+  /* the last factorization's least pivot relative to its own size: Cholesky's d_j / a_jj,
+   * a QR's last kept |r_jj| / |r_11| (1: none smaller; near 0: nearly singular) */
+  ic_real conditioning;
 } ic_lq;
 
 typedef struct {
@@ -156,6 +163,7 @@ typedef struct {
   /* statistics of the last solve */
   int iterations, active_set_iterations, used_ipm;
   int take_backs;          /* active-set updates taken back as inconsistent (see ic_qp.c) */
+  int checks;              /* the solution's own checks run (where nearly singular) */
   int verified;            /* the solution is the active set's, its factorization positive
                             * definite: the reduced Hessian's inertia is right */
   int any_soft;            /* some entry is soft (the elastic mode): no active set then */
