@@ -18,6 +18,7 @@ import shutil
 import tempfile
 import time
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -276,17 +277,7 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
         for version in fmu.fmi_versions(targets):  # the archive holds the compiled binary
             fmu.package(nlp, directory, version, view_["library_sources"])
         report.compile_time = time.perf_counter() - start
-        for target in targets if smoke else []:
-            for step in TARGETS[target].after_compile:
-                try:
-                    language, output_text = AFTER_COMPILE[step](directory, nlp.problem.name)
-                except SolverFailure as failure:  # the folder is fine; its solver did not solve
-                    report.not_solved = report.not_solved or str(failure)
-                    continue
-                report.hello_world[language] = output_text
-        _compare_hello_worlds(report)
-        report.static_memory = machines.struct_size(directory, nlp.problem.name,
-                                                    MACHINES["native"])
+        _smoke_runs(nlp.problem.name, directory, targets if smoke else [], report)
     # what the folder's Makefile makes is ours too, even when the user ran make later
     products = toolchain.make_products(nlp.problem.name, directory, view_["library_sources"])
     files = sorted({p.name for p in directory.iterdir()} | set(products) | {MANIFEST})
@@ -300,6 +291,25 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
     report.files = {p.name: p.stat().st_size for p in sorted(directory.iterdir())
                     if p.is_file() and p.suffix != ".o"}
     return report
+
+
+def _smoke_runs(name: str, directory: Path, targets: list[str], report: BuildReport) -> None:
+    """The targets' hello worlds and the probe of the controller's size, side by side: each
+    waits on a program of its own, the Python hello world's start-up the longest (the cart
+    pendulum's three took 0.28 s one after the other)."""
+    steps = [step for target in targets for step in TARGETS[target].after_compile]
+    with ThreadPoolExecutor(max_workers=len(steps) + 1) as pool:
+        size = pool.submit(machines.struct_size, directory, name, MACHINES["native"])
+        runs = [pool.submit(AFTER_COMPILE[step], directory, name) for step in steps]
+        for run in runs:
+            try:
+                language, output_text = run.result()
+            except SolverFailure as failure:  # the folder is fine; its solver did not solve
+                report.not_solved = report.not_solved or str(failure)
+                continue
+            report.hello_world[language] = output_text
+        report.static_memory = size.result()
+    _compare_hello_worlds(report)
 
 
 def _build_for(machine: MachineInfo, name: str, directory: Path, report: BuildReport,
