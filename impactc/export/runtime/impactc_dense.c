@@ -530,10 +530,33 @@ IC_STATIC void ic_potrs(int n, const ic_real* L, int ldl, ic_real* x) {
   ic_trsv_lt(n, L, ldl, x);
 }
 
-/* B = (L L')^-1 B, B n x m */
+/* B = (L L')^-1 B, B n x m: each column as ic_potrs solves it, operation for operation,
+ * the columns side by side within each step (the Riccati recursion's K, a column per state:
+ * a call per column cost the chain's warm loop 0.5 % more, the motor's and the cart
+ * pendulum's 1 %, callgrind) */
 IC_STATIC void ic_potrs_mat(int n, int m, const ic_real* L, int ldl, ic_real* B, int ldb) {
-  int j;
-  for (j = 0; j < m; ++j) ic_potrs(n, L, ldl, B + j * ldb);
+  int i, j, l;
+  if (n == 1) {  /* one control: its two divisions, with no loop around them */
+    for (j = 0; j < m; ++j) B[j * ldb] = B[j * ldb] / L[0] / L[0];
+    return;
+  }
+  for (l = 0; l < n; ++l) {
+    const ic_real* col = L + l * ldl;
+    for (j = 0; j < m; ++j) {
+      ic_real* b = B + j * ldb;
+      b[l] /= col[l];
+      for (i = l + 1; i < n; ++i) b[i] -= col[i] * b[l];
+    }
+  }
+  for (l = n - 1; l >= 0; --l) {
+    const ic_real* col = L + l * ldl;
+    for (j = 0; j < m; ++j) {
+      ic_real* b = B + j * ldb;
+      ic_real v = b[l];
+      for (i = l + 1; i < n; ++i) v -= col[i] * b[i];
+      b[l] = v / col[l];
+    }
+  }
 }
 
 /* x = R^-1 x, R upper triangular n x n */
