@@ -27,7 +27,7 @@ from c_programs import (
     sh,
 )
 
-from impactc.export.backends.impactc_sqp import class_functions
+from impactc.export.backends.impactc_sqp import class_functions, functions
 from impactc.export.build import build
 from impactc.frontend.overrides import Overrides
 from impactc.frontend.problem import SolverConfig
@@ -317,3 +317,23 @@ def test_compiled_folder_of_another_problem_is_refused(folders: dict[str, Path])
     ok = run_cli("simulate", "problems/motor.yaml", "--solver", "impactc_sqp", "--steps", "2",
                  "--compiled", str(folders["motor"]))
     assert ok.returncode == 0, ok.stderr
+
+
+
+@pytest.mark.parametrize("problem, sparse", [("motor", set()),
+                                             ("cart_pendulum", {("hess_1", "Hxx")})])
+def test_derivative_outputs_half_full_or_more_are_written_whole(problem: str,
+                                                                sparse: set) -> None:
+    """The stage functions' outputs with half their entries or more structurally nonzero are
+    dense, so that the C writes them in place (the motor's every output); a mostly empty one
+    keeps its sparsity and the glue scatters its nonzeros (the cart pendulum's terminal Hxx,
+    4 of 16). The closed loops' numbers are the references' (the tests above)."""
+    nlp = compile_nlp(ROOT / "problems" / f"{problem}.yaml")
+    kept = set()
+    for role, f in functions(nlp).items():
+        for o in range(f.n_out()):
+            sp = f.sparsity_out(o)
+            if not sp.is_dense():
+                assert 2 * sp.nnz() < sp.numel(), (role, f.name_out(o))
+                kept.add((role, f.name_out(o)))
+    assert kept == sparse
