@@ -287,7 +287,7 @@ IC_STATIC int ic_qp_take_back_joins(ic_qp* qp, int controls_only) {
 IC_STATIC int ic_qp_active_set(ic_qp* qp, int max_iter) {
   int it, status = IC_QP_MAX_ITER, take_back = 0;
   for (it = 0; it < max_iter; ++it) {
-    ++qp->active_set_iterations;
+    ++qp->stats.active_set_iterations;
     status = ic_qp_solve_active(qp);
     /* inconsistent after an update (the set before it was consistent): the same update
      * without its controls' joins (the states' bounds keep them), else without any join */
@@ -299,7 +299,7 @@ IC_STATIC int ic_qp_active_set(ic_qp* qp, int max_iter) {
       }
       if (taken) {
         ++take_back;
-        ++qp->take_backs;
+        ++qp->stats.take_backs;
         continue;
       }
     }
@@ -308,10 +308,10 @@ IC_STATIC int ic_qp_active_set(ic_qp* qp, int max_iter) {
     /* the recursion's solution checked where its factorization was nearly singular (a
      * well-conditioned one solves to about IC_EPS / IC_WELL_CONDITIONED) */
     if (qp->lq.conditioning < IC_WELL_CONDITIONED) {
-      ++qp->checks;
-      if (!(ic_qp_stationarity(qp) <= 1e3 * qp->tol)) return IC_QP_NOT_CONVEX;
+      ++qp->stats.checks;
+      if (!(ic_qp_stationarity(qp) <= 1e3 * qp->options.tol)) return IC_QP_NOT_CONVEX;
     }
-    if (ic_qp_check_active(qp, qp->tol)) return IC_QP_SOLVED;
+    if (ic_qp_check_active(qp, qp->options.tol)) return IC_QP_SOLVED;
     status = IC_QP_MAX_ITER;
   }
   return status;
@@ -635,23 +635,25 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
     }
   }
   ic_qp_start(qp);
-  for (it = 0; it < qp->max_iter; ++it) {
+  for (it = 0; it < qp->options.max_iter; ++it) {
     ic_real dual, primal, mu, alpha, mu_aff, sigma;
     /* the matrices first: the residuals fill the recursion's vectors */
     ic_qp_load_matrices(qp, 0, 1);
     primal = ic_qp_residuals(qp, &dual);
     mu = ic_qp_mu(qp, &count);
-    qp->iterations = it;
+    qp->stats.iterations = it;
     if (primal != primal || dual != dual || mu != mu) {
       return it > 0 && ic_qp_diverged(qp, scale) ? IC_QP_INFEASIBLE : IC_QP_NOT_FINITE;
     }
     /* the residuals' floor is the recursion's accuracy with large barrier terms: they need
      * not go as low as the complementarity; the polish then makes the solution exact */
-    if (primal <= 100 * qp->tol * scale && dual <= 100 * qp->tol * scale &&
-        mu <= qp->tol * scale) {
+    if (primal <= 100 * qp->options.tol * scale && dual <= 100 * qp->options.tol * scale &&
+        mu <= qp->options.tol * scale) {
       return IC_QP_SOLVED;
     }
-    if (primal > qp->tol * scale && ic_qp_diverged(qp, 1e6 * scale)) return IC_QP_INFEASIBLE;
+    if (primal > qp->options.tol * scale && ic_qp_diverged(qp, 1e6 * scale)) {
+      return IC_QP_INFEASIBLE;
+    }
     if ((status = ic_lq_factor(&qp->lq)) != IC_OK) {
       /* late, the barrier terms span too many orders of magnitude: as far as it goes */
       if (it > 0 && mu <= IC_SQRT_EPS * scale && primal <= 64 * IC_SQRT_EPS * scale)
@@ -670,12 +672,12 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
     alpha = ic_qp_step_length(qp, 0.995);
     ic_qp_take_step(qp, alpha);
   }
-  qp->iterations = qp->max_iter;
+  qp->stats.iterations = qp->options.max_iter;
   {
     ic_real dual, primal;
     ic_qp_load_matrices(qp, 0, 1);
     primal = ic_qp_residuals(qp, &dual);
-    if (primal > qp->tol * scale && ic_qp_diverged(qp, scale)) return IC_QP_INFEASIBLE;
+    if (primal > qp->options.tol * scale && ic_qp_diverged(qp, scale)) return IC_QP_INFEASIBLE;
   }
   return IC_QP_MAX_ITER;
 }
@@ -699,23 +701,24 @@ IC_STATIC void ic_qp_from_interior_point(ic_qp* qp) {
   }
 }
 
+static const ic_qp_stats ic_qp_no_stats = {0, 0, 0, 0, 0, 0};
+
 /* Solve the QP. warm: start from the active set in the stages (the last solution's); else
  * from the interior point. The point in u, x is where the interior point starts. */
 IC_SHARED int ic_qp_solve(ic_qp* qp, int warm) {
   int status, k;
-  qp->iterations = qp->active_set_iterations = qp->used_ipm = qp->verified = 0;
-  qp->take_backs = qp->checks = 0;
+  qp->stats = ic_qp_no_stats;
   if ((status = ic_qp_classify(qp)) != IC_QP_SOLVED) return status;
   if (warm && !qp->any_soft) {
-    status = ic_qp_active_set(qp, qp->max_active_set);
-    if (status == IC_QP_SOLVED) return qp->verified = 1, status;
+    status = ic_qp_active_set(qp, qp->options.max_active_set);
+    if (status == IC_QP_SOLVED) return qp->stats.verified = 1, status;
   }
   /* the interior point from the given primal point (the caller's: 0 in an SQP's step) */
   for (k = 0; k <= qp->N; ++k) {
     ic_fill(qp->stages[k].nu, 0.0, qp->stages[k].u);
     ic_fill(IC_NX(qp->stages[k].nx), 0.0, qp->stages[k].x);
   }
-  qp->used_ipm = 1;
+  qp->stats.used_ipm = 1;
   status = ic_qp_interior_point(qp);
   if (status == IC_QP_INFEASIBLE && !qp->any_soft) {
     /* Along a direction of negative curvature the interior point wanders off as it does on
@@ -738,7 +741,7 @@ IC_SHARED int ic_qp_solve(ic_qp* qp, int warm) {
       ic_copy(IC_NX(s->nx), s->lam, s->dlam);
       ic_copy(s->nc, s->mu, s->dnu);
     }
-    if (ic_qp_active_set(qp, 3) == IC_QP_SOLVED) return qp->verified = 1, IC_QP_SOLVED;
+    if (ic_qp_active_set(qp, 3) == IC_QP_SOLVED) return qp->stats.verified = 1, IC_QP_SOLVED;
     for (k = 0; k <= qp->N; ++k) {
       ic_qp_stage* s = &qp->stages[k];
       ic_copy(s->nu, s->du, s->u);
@@ -761,13 +764,13 @@ IC_SHARED int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
   }
   qp->N = N;
   qp->stages = stages;
-  qp->max_iter = 50;
+  qp->options.max_iter = 50;
   /* a warm start's active-set iterations before the interior point: in the cart pendulum's
    * transient its QPs take 7 to 10 (each one factorization), where the interior point's
    * fallback takes 14 and a polish; 6 sent most of them there (2.14 QP iterations a step in
    * its 300-step loop at N 40, 1.86 with 10) */
-  qp->max_active_set = 10;
-  qp->tol = IC_QP_TOL_DEFAULT;
+  qp->options.max_active_set = 10;
+  qp->options.tol = IC_QP_TOL_DEFAULT;
   qp->any_soft = 0;
   if (ic_lq_setup(&qp->lq, N, nx, nu, ne_max, lq_stages, a) != 0) return -1;
   for (k = 0; k <= N; ++k) {

@@ -153,19 +153,28 @@ typedef struct {
                                           * update (taken back if that made it inconsistent) */
 } ic_qp_stage;
 
+/* what a QP solve may do: the caller's, kept from solve to solve */
 typedef struct {
-  int N;
-  ic_qp_stage* stages;
-  ic_lq lq;
-  /* options */
-  int max_iter, max_active_set;
+  int max_iter;            /* the interior point's iterations */
+  int max_active_set;      /* the active set's updates from a warm start */
   ic_real tol;
-  /* statistics of the last solve */
+} ic_qp_options;
+
+/* what the last solve did, reset by each */
+typedef struct {
   int iterations, active_set_iterations, used_ipm;
   int take_backs;          /* active-set updates taken back as inconsistent (see ic_qp.c) */
   int checks;              /* the solution's own checks run (where nearly singular) */
   int verified;            /* the solution is the active set's, its factorization positive
                             * definite: the reduced Hessian's inertia is right */
+} ic_qp_stats;
+
+typedef struct {
+  int N;
+  ic_qp_stage* stages;     /* the stages' dimensions, data, solution and their workspace */
+  ic_lq lq;                /* the recursion's workspace */
+  ic_qp_options options;
+  ic_qp_stats stats;
   int any_soft;            /* some entry is soft (the elastic mode): no active set then */
 } ic_qp;
 

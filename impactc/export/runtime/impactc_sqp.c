@@ -401,11 +401,11 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
     ic_real diagonal, curvature;
     if (sqp->options.print_level > 2 && sqp->print) ic_qp_dump(&sqp->qp, sqp->print);
     status = ic_qp_solve(&sqp->qp, sqp->warm_qp);
-    sqp->stats.qp_iterations += sqp->qp.iterations + sqp->qp.active_set_iterations;
+    sqp->stats.qp_iterations += sqp->qp.stats.iterations + sqp->qp.stats.active_set_iterations;
     if (sqp->options.print_level > 1 && sqp->print) {
       sqp->print("     QP %d (reg %.1e%s): interior point %d, active set %d; stationarity %.2e\n",
-                 status, reg, sqp->qp.any_soft ? ", elastic" : "", sqp->qp.iterations,
-                 sqp->qp.active_set_iterations, ic_qp_stationarity(&sqp->qp));
+                 status, reg, sqp->qp.any_soft ? ", elastic" : "", sqp->qp.stats.iterations,
+                 sqp->qp.stats.active_set_iterations, ic_qp_stationarity(&sqp->qp));
     }
     if (status == IC_QP_MAX_ITER && !(ic_qp_stationarity(&sqp->qp) <= 64 * IC_SQRT_EPS)) {
       /* no usable step: a QP at the edge of infeasibility, as the elastic mode handles */
@@ -413,7 +413,8 @@ IC_STATIC int ic_sqp_step_qp(ic_sqp* sqp) {
     }
     if (status == IC_QP_SOLVED || status == IC_QP_MAX_ITER) {
       curvature = ic_sqp_curvature(sqp, &diagonal);
-      if (sqp->qp.verified || sqp->options.rti || curvature >= -4 * IC_EPS23 * diagonal) break;
+      if (sqp->qp.stats.verified || sqp->options.rti) break;
+      if (curvature >= -4 * IC_EPS23 * diagonal) break;
     } else if (status == IC_QP_INFEASIBLE && !elastic) {
       elastic = 1;
       ++sqp->stats.elastic;
@@ -573,7 +574,7 @@ IC_STATIC int ic_sqp_correction_qp(ic_sqp* sqp) {
     }
   }
   status = ic_qp_solve(&sqp->qp, 1);
-  sqp->stats.qp_iterations += sqp->qp.iterations + sqp->qp.active_set_iterations;
+  sqp->stats.qp_iterations += sqp->qp.stats.iterations + sqp->qp.stats.active_set_iterations;
   return status;
 }
 
@@ -927,7 +928,7 @@ IC_STATIC int ic_sqp_restoration_qp(ic_sqp* sqp, ic_real zeta) {
   ic_sqp_elastic(sqp, IC_RESTORATION_RHO);
   status = ic_qp_solve(&sqp->qp, 0);
   ic_sqp_elastic(sqp, 0.0);
-  sqp->stats.qp_iterations += sqp->qp.iterations + sqp->qp.active_set_iterations;
+  sqp->stats.qp_iterations += sqp->qp.stats.iterations + sqp->qp.stats.active_set_iterations;
   return status;
 }
 

@@ -24,8 +24,8 @@ static void print_vector(const char* label, const double* x, int n) {
 
 static void report(const ic_qp* qp, const char* label, int status) {
   int k;
-  printf("solve %s status %d ipm %d as %d back %d checks %d\n", label, status, qp->iterations,
-         qp->active_set_iterations, qp->take_backs, qp->checks);
+  printf("solve %s status %d ipm %d as %d back %d checks %d\n", label, status, qp->stats.iterations,
+         qp->stats.active_set_iterations, qp->stats.take_backs, qp->stats.checks);
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
     print_vector("u", s->u, s->nu);
