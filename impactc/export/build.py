@@ -296,7 +296,7 @@ def _build_into(nlp: Nlp, backend: Backend, directory: Path, source_name: str,
 def _smoke_runs(name: str, directory: Path, targets: list[str], report: BuildReport) -> None:
     """The targets' hello worlds and the probe of the controller's size, side by side: each
     waits on a program of its own, the Python hello world's start-up the longest (the cart
-    pendulum's three took 0.28 s one after the other)."""
+    pendulum's three took 0.24 s one after the other, 0.13-0.19 s so)."""
     steps = [step for target in targets for step in TARGETS[target].after_compile]
     with ThreadPoolExecutor(max_workers=len(steps) + 1) as pool:
         size = pool.submit(machines.struct_size, directory, name, MACHINES["native"])

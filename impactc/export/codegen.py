@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 
@@ -46,6 +47,23 @@ def renamed(function: ca.Function, name: str, dense: bool = True) -> ca.Function
     if dense:
         outputs = [ca.densify(o) for o in outputs]
     return ca.Function(name, inputs, outputs, function.name_in(), function.name_out())
+
+
+def dense_where_full(function: ca.Function, options: dict[str, Any]) -> ca.Function:
+    """The function with its outputs that are half full or more made dense: the C writes those
+    whole, in place, where the glue would scatter their nonzeros (scattering the motor's 2 x 2
+    blocks was 1.5 % of its loop's instructions). Mostly empty ones (a collocation stage's)
+    keep their sparsity; an MX function (a Hessian composed of the steps') stays as it is, as
+    a wrapper would call it and copy its outputs. options: the new function's (CasADi's)."""
+    sparsity = [function.sparsity_out(o) for o in range(function.n_out())]
+    dense = [2 * sp.nnz() >= sp.numel() and not sp.is_dense() for sp in sparsity]
+    if not any(dense) or not function.is_a("SXFunction"):
+        return function
+    inputs = function.sx_in()
+    outputs = [ca.densify(e) if d else e
+               for e, d in zip(function.call(inputs), dense, strict=True)]
+    return ca.Function(function.name(), inputs, outputs, function.name_in(),
+                       function.name_out(), options)
 
 
 def part_name(prefix: str, part: int) -> str:

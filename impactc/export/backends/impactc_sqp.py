@@ -29,7 +29,7 @@ import numpy as np
 from impactc.export.backends import Backend, CFunction
 from impactc.export.backends.step_hessian import composed_hessian
 from impactc.export.c_literals import c_ints, c_numbers, c_option
-from impactc.export.codegen import GeneratedCode, renamed
+from impactc.export.codegen import GeneratedCode, dense_where_full, renamed
 from impactc.frontend.problem import Problem
 from impactc.transcription.nlp import Nlp
 from impactc.transcription.stage_ocp import StageClass, StageOcp
@@ -231,7 +231,7 @@ def _distinct(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
         key = renamed(f, "f").serialize()
         known = [i for i, (k, _) in enumerate(pool) if k == key]
         if not known:
-            pool.append((key, f if kind == "bounds" else _dense_where_full(f)))
+            pool.append((key, f if kind == "bounds" else dense_where_full(f, CSE)))
         return known[0] if known else len(pool) - 1
 
     for c in ocp.classes:
@@ -241,21 +241,6 @@ def _distinct(ocp: StageOcp, mode: str) -> tuple[list[dict[str, ca.Function]],
                                                _needed(class_functions(c, mode)).items()}}
         uses.append({**made[made_of], "bounds": pick("bounds", c.bounds)})
     return [{kind: [f for _, f in fs] for kind, fs in distinct.items()}], uses
-
-
-def _dense_where_full(f: ca.Function) -> ca.Function:
-    """f with its outputs that are half full or more made dense: the C writes those whole, in
-    place, where the glue scattered their nonzeros (the motor's loop spent 4 % of its
-    instructions scattering its 2 x 2 blocks). Mostly empty ones (a collocation stage's) keep
-    their sparsity; an MX function (a Hessian composed of the steps') stays as it is, as a
-    wrapper would call it and copy its outputs."""
-    sparsity = [f.sparsity_out(o) for o in range(f.n_out())]
-    dense = [2 * sp.nnz() >= sp.numel() and not sp.is_dense() for sp in sparsity]
-    if not any(dense) or not f.is_a("SXFunction"):
-        return f
-    inputs = f.sx_in()
-    outputs = [ca.densify(e) if d else e for e, d in zip(f.call(inputs), dense, strict=True)]
-    return ca.Function(f.name(), inputs, outputs, f.name_in(), f.name_out(), CSE)
 
 
 def _needed(functions: dict[str, ca.Function]) -> dict[str, ca.Function]:
@@ -301,10 +286,6 @@ def _offset(c: StageClass, kind: str) -> int:
 def _count(c: StageClass, kind: str) -> int:
     b = c.block(kind)
     return b.size if b is not None else 0
-
-
-
-
 
 
 def _patterns(distinct: dict[str, list[ca.Function]]) -> dict[str, Any]:
