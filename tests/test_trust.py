@@ -105,7 +105,7 @@ def test_an_early_stop_is_never_solved(tmp_path: Path, variant: str, option: str
                      f"{option}={value}", "--set", "x_meas=[1,0]")
     data = json.loads(result.stdout)
     assert result.returncode == 3 and data["success"] is False, (result.stdout, result.stderr)
-    assert data["status"] != "solved"
+    assert data["status"] == {"max_iter": "max_iter", "max_time": "time_limit"}[option], data
     typed = int(value) if option == "max_iter" else float(value)
     nlp = compile_nlp(path, Overrides(solver="impactc_sqp", solver_options={option: typed}))
     m = load_controller(compiled_folder(nlp), "motor")

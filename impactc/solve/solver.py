@@ -20,8 +20,8 @@ from impactc.transcription.nlp import Nlp
 from impactc.transcription.optimality import OptimalityCheck, Residuals
 
 # impactc's statuses; only "solved" is a success, and only when impactc's own check agrees
-SOLVED, INFEASIBLE, UNBOUNDED, MAX_ITER, NOT_FINITE, NOT_SOLVED = (
-    "solved", "infeasible", "unbounded", "max_iter", "not_finite", "not_solved")
+SOLVED, INFEASIBLE, UNBOUNDED, MAX_ITER, TIME_LIMIT, NOT_FINITE, NOT_SOLVED = (
+    "solved", "infeasible", "unbounded", "max_iter", "time_limit", "not_finite", "not_solved")
 
 # what a solver's own status says beyond "not solved" (ipopt, clarabel, piqp, osqp, sqpmethod)
 SOLVER_VERDICTS = {
@@ -32,7 +32,8 @@ SOLVER_VERDICTS = {
     UNBOUNDED: {"Diverging_Iterates", "DualInfeasible", "AlmostDualInfeasible",
                 "PIQP_DUAL_INFEASIBLE", "dual infeasible"},
     MAX_ITER: {"Maximum_Iterations_Exceeded", "MaxIterations", "PIQP_MAX_ITER_REACHED",
-               "maximum iterations reached", "Maximum_CpuTime_Exceeded", "MaxTime"},
+               "maximum iterations reached"},
+    TIME_LIMIT: {"Maximum_CpuTime_Exceeded", "MaxTime"},
 }
 
 
