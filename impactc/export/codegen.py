@@ -8,6 +8,7 @@ program without clashing symbols.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,14 +40,17 @@ def expanded(function: ca.Function) -> ca.Function:
         return function
 
 
-def renamed(function: ca.Function, name: str, dense: bool = True) -> ca.Function:
+def renamed(function: ca.Function, name: str, dense: bool | Sequence[bool] = True,
+            options: dict[str, Any] | None = None) -> ca.Function:
     """The same function under the exported name, with dense outputs (the C side copies
-    whole arrays), or with its outputs' own sparsity (the C side scatters the nonzeros)."""
+    whole arrays), or with its outputs' own sparsity (the C side scatters the nonzeros), or
+    one flag per output; options: the new function's (CasADi's)."""
     inputs = function.sx_in() if function.is_a("SXFunction") else function.mx_in()
     outputs = function.call(inputs)
-    if dense:
-        outputs = [ca.densify(o) for o in outputs]
-    return ca.Function(name, inputs, outputs, function.name_in(), function.name_out())
+    flags = [dense] * len(outputs) if isinstance(dense, bool) else list(dense)
+    outputs = [ca.densify(o) if d else o for o, d in zip(outputs, flags, strict=True)]
+    return ca.Function(name, inputs, outputs, function.name_in(), function.name_out(),
+                       options or {})
 
 
 def dense_where_full(function: ca.Function, options: dict[str, Any]) -> ca.Function:
@@ -54,16 +58,12 @@ def dense_where_full(function: ca.Function, options: dict[str, Any]) -> ca.Funct
     whole, in place, where the glue would scatter their nonzeros (scattering the motor's 2 x 2
     blocks was 1.5 % of its loop's instructions). Mostly empty ones (a collocation stage's)
     keep their sparsity; an MX function (a Hessian composed of the steps') stays as it is, as
-    a wrapper would call it and copy its outputs. options: the new function's (CasADi's)."""
+    a wrapper would call it and copy its outputs."""
     sparsity = [function.sparsity_out(o) for o in range(function.n_out())]
     dense = [2 * sp.nnz() >= sp.numel() and not sp.is_dense() for sp in sparsity]
     if not any(dense) or not function.is_a("SXFunction"):
         return function
-    inputs = function.sx_in()
-    outputs = [ca.densify(e) if d else e
-               for e, d in zip(function.call(inputs), dense, strict=True)]
-    return ca.Function(function.name(), inputs, outputs, function.name_in(),
-                       function.name_out(), options)
+    return renamed(function, function.name(), dense, options)
 
 
 def part_name(prefix: str, part: int) -> str:
