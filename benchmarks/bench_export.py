@@ -299,11 +299,11 @@ def scaling(rows: list[Row]) -> list[str]:
 CLOSING = [
     "What would close the missed targets, from the profile below and this round's trials:",
     "",
-    "- the chain (callgrind, its 300-step loop: 1,544 M instructions, 1,592 M at this round's "
-    "start): this round the QP checks its solution only where its factorization was nearly "
-    "singular (-1.5 %; the motor's -6.3 %, the cart pendulum's -4.5 %), the Riccati "
-    "recursion's K solves its columns side by side (-0.5 %) and the derivatives' outputs that "
-    "are half full or more are written whole, in place, instead of scattered (-1.0 %), every "
+    "- the chain (callgrind, its 300-step loop: 1,521 M instructions, 1,544 M at this round's "
+    "start and 1,592 M at the last one's): this round an active-set update refactors only the "
+    "stages up to the last one it changed (-1.5 %; the cart pendulum's -3.8 %), the last round "
+    "the QP's self-check only where its factorization was nearly singular, K's columns solved "
+    "side by side and the derivatives written whole in place (-3.0 % together), every "
     "trajectory bit for bit the same. In a warm step (one SQP iteration) the Jacobians with "
     "the Gauss-Newton Hessian are 34 % (27,600 instructions a stage: RK4's sensitivities and "
     "Simpson's J'HJ, flop for flop), the Riccati factorization 31 % (its 4 x 4 blocks at about "

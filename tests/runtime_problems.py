@@ -358,7 +358,8 @@ def parse_qp_output(text: str) -> dict[str, dict]:
         words = line.split()
         if words[0] == "solve":
             current = {"status": int(words[3]), "ipm": int(words[5]), "as": int(words[7]),
-                       "back": int(words[9]), "checks": int(words[11]), "u": [], "x": [],
+                       "back": int(words[9]), "checks": int(words[11]),
+                       "factored": int(words[13]), "u": [], "x": [],
                        "lam": [], "mu": []}
             solves[words[1]] = current
         else:

@@ -302,6 +302,39 @@ def test_an_inconsistent_update_is_taken_back_not_left_to_the_interior_point(
         np.testing.assert_allclose(mu, ref["mu"], atol=1e-7 * (1 + np.abs(ref["mu"]).max()))
 
 
+def bounded_at_qp(stages_bounded: tuple[int, ...]) -> list:
+    """A QP of N 10 whose controls are bounded at the given stages alone (tightly: they are
+    active at the optimum), the states free but for a fixed x_0."""
+    stages = random_qp(np.random.default_rng(5), 10, 2, 1, 0, width=0.02)
+    for k, s in enumerate(stages):
+        kept = np.zeros(len(s.lb), dtype=bool)
+        kept[:s.nu] = k in stages_bounded  # the control, first
+        kept[s.nu:] = k == 0               # x_0
+        s.lb[~kept], s.ub[~kept] = -np.inf, np.inf
+    return stages
+
+
+@pytest.mark.parametrize("bounded", [(0, 1), (8, 9)])
+def test_an_active_set_update_refactors_the_stages_up_to_its_last_change(
+        qp_program: Path, bounded: tuple[int, ...]) -> None:
+    """From an empty active set every update joins bounds of the given stages: the first
+    solve factors all 11 stages, each update after it those up to the last stage it changed
+    (a stage's factors depend on the stages after it alone), and the solution is clarabel's
+    (a stage left unfactored after its rows changed fails here, as does a full refactoring)."""
+    stages = bounded_at_qp(bounded)
+    dense = dense_qp(stages)
+    ref = solve_clarabel(dense)
+    assert ref["status"] == "Solved"
+    empty = run_qp(qp_program, stages)["empty"]
+    assert empty["status"] == 0 and empty["ipm"] == 0 and empty["as"] >= 2, empty
+    updates = empty["as"] - 1
+    assert 11 + updates * (min(bounded) + 1) <= empty["factored"], empty
+    assert empty["factored"] <= 11 + updates * (max(bounded) + 1), empty
+    z, dyn, mu = c_vectors(empty, stages)
+    assert qp_stationarity(dense, z, dyn, mu) < 1e-9
+    np.testing.assert_allclose(z, ref["x"], atol=1e-7 * (1 + np.abs(ref["x"]).max()))
+
+
 def twin_controls_qp(gap: float) -> list:
     """Two controls of one effect (equal columns of B) whose own Hessian [[1, 1 - gap],
     [1 - gap, 1]] nearly agrees: the recursion's Quu is singular but for gap along u1 - u2,

@@ -578,18 +578,45 @@ IC_STATIC void ic_trsv_ut(int n, const ic_real* R, int ldr, ic_real* x) {
   }
 }
 
+/* c = (I - tau v v') c for v = [1; a[l+1:m]] from row l (reflector l of ic_geqp3, its column
+ * a) */
+IC_STATIC void ic_reflect(int m, int l, const ic_real* a, ic_real tau, ic_real* c) {
+  int i;
+  ic_real s = c[l], s1 = 0.0, s2 = 0.0, s3 = 0.0;
+  /* four sums side by side: the products' additions are not one chain of latencies */
+  for (i = l + 1; i + 3 < m; i += 4) {
+    s += a[i] * c[i];
+    s1 += a[i + 1] * c[i + 1];
+    s2 += a[i + 2] * c[i + 2];
+    s3 += a[i + 3] * c[i + 3];
+  }
+  for (; i < m; ++i) s += a[i] * c[i];
+  s = (s + s2) + (s1 + s3);
+  s *= tau;
+  c[l] -= s;
+  for (i = l + 1; i < m; ++i) c[i] -= s * a[i];
+}
+
 /* Householder QR with column pivoting of A (m x n): A P = Q R. On return A holds R in its
  * upper triangle and the reflectors below, tau the reflector factors, perm the column order
  * (perm[j] = the original column at position j). The rank is the number of leading diagonal
- * entries of R above rtol * |R_00|. work: n doubles. */
+ * entries of R above rtol * |R_00|. work: 2 n doubles.
+ *
+ * The columns' norms below the current row are downdated after each reflection, as LAPACK's
+ * xLAQP2 does (each reflection keeps a column's norm: its entry in the pivot row leaves the
+ * rest), and computed again where the downdate has cancelled most of the digits: a third of
+ * the work of recomputing them all, which a stage of many rows (collocation's) spends most of
+ * its factorization in. */
 IC_STATIC int ic_geqp3(int m, int n, ic_real* A, int lda, int* perm, ic_real* tau, ic_real* work,
                     ic_real rtol) {
   int i, j, l, k = m < n ? m : n, rank = 0;
   ic_real first = 0.0;
+  ic_real* known = work + n;  /* each column's norm when it was last computed */
   for (j = 0; j < n; ++j) {
+    ic_real sum = 0.0;
     perm[j] = j;
-    work[j] = 0.0;
-    for (i = 0; i < m; ++i) work[j] += A[i + j * lda] * A[i + j * lda];
+    for (i = 0; i < m; ++i) sum += A[i + j * lda] * A[i + j * lda];
+    work[j] = known[j] = sqrt(sum);
   }
   for (l = 0; l < k; ++l) {
     int best = l;
@@ -600,6 +627,9 @@ IC_STATIC int ic_geqp3(int m, int n, ic_real* A, int lda, int* perm, ic_real* ta
       int p = perm[l];
       work[l] = work[best];
       work[best] = t;
+      t = known[l];
+      known[l] = known[best];
+      known[best] = t;
       perm[l] = perm[best];
       perm[best] = p;
       for (i = 0; i < m; ++i) {
@@ -626,13 +656,19 @@ IC_STATIC int ic_geqp3(int m, int n, ic_real* A, int lda, int* perm, ic_real* ta
     A[l + l * lda] = beta;
     /* apply H = I - tau v v' (v = [1; A[l+1:, l]]) to the columns to the right */
     for (j = l + 1; j < n; ++j) {
-      ic_real s = A[l + j * lda];
-      for (i = l + 1; i < m; ++i) s += A[i + l * lda] * A[i + j * lda];
-      s *= tau[l];
-      A[l + j * lda] -= s;
-      for (i = l + 1; i < m; ++i) A[i + j * lda] -= s * A[i + l * lda];
-      work[j] = 0.0;
-      for (i = l + 1; i < m; ++i) work[j] += A[i + j * lda] * A[i + j * lda];
+      ic_reflect(m, l, A + l * lda, tau[l], A + j * lda);
+      if (work[j] != 0.0) {
+        ic_real left = fabs(A[l + j * lda]) / work[j], ratio = work[j] / known[j];
+        left = 1.0 - left * left;
+        if (left < 0.0) left = 0.0;
+        if (left * ratio * ratio <= IC_SQRT_EPS) {
+          ic_real sum = 0.0;
+          for (i = l + 1; i < m; ++i) sum += A[i + j * lda] * A[i + j * lda];
+          work[j] = known[j] = sqrt(sum);
+        } else {
+          work[j] *= sqrt(left);
+        }
+      }
     }
   }
   return rank;
@@ -647,19 +683,29 @@ IC_STATIC void ic_kept_pivots(const ic_real* R, int ldr, int rank, ic_real* smal
   if (ratio < *smallest) *smallest = ratio;
 }
 
-/* Q (m x m) from the first `count` reflectors of ic_geqp3 */
+/* Q (m x m) from the first `count` reflectors of ic_geqp3. Each column is Q e_j as
+ * ic_apply_q computes it; the columns left of reflector l are e_j still, which it leaves. */
 IC_STATIC void ic_orgqr(int m, int count, const ic_real* A, int lda, const ic_real* tau, ic_real* Q,
                      int ldq) {
   int i, j, l;
   for (j = 0; j < m; ++j) for (i = 0; i < m; ++i) Q[i + j * ldq] = i == j ? 1.0 : 0.0;
   for (l = count - 1; l >= 0; --l) {
     if (tau[l] == 0.0) continue;
-    for (j = 0; j < m; ++j) {
-      ic_real s = Q[l + j * ldq];
-      for (i = l + 1; i < m; ++i) s += A[i + l * lda] * Q[i + j * ldq];
-      s *= tau[l];
-      Q[l + j * ldq] -= s;
-      for (i = l + 1; i < m; ++i) Q[i + j * ldq] -= s * A[i + l * lda];
+    for (j = l; j < m; ++j) ic_reflect(m, l, A + l * lda, tau[l], Q + j * ldq);
+  }
+}
+
+/* C (m x n) = Q C (trans 0) or Q' C (trans 1), Q = H_0 H_1 ... H_{count-1} the first `count`
+ * reflectors of ic_geqp3, without forming Q: where the rows fix most of the controls (a
+ * collocation stage's), Q's columns are most of a factorization's work and one needs Q2's
+ * few and Q1's products alone. */
+IC_STATIC void ic_apply_q(int trans, int m, int n, int count, const ic_real* A, int lda,
+                       const ic_real* tau, ic_real* C, int ldc) {
+  int j, l;
+  for (j = 0; j < n; ++j) {
+    for (l = 0; l < count; ++l) {
+      int h = trans ? l : count - 1 - l;
+      if (tau[h] != 0.0) ic_reflect(m, h, A + h * lda, tau[h], C + j * ldc);
     }
   }
 }

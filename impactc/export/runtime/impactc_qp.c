@@ -133,6 +133,7 @@ IC_STATIC ic_real ic_side_weight(const ic_qp_stage* s, int c, int side) {
  * and the equality rows of the active set (or the true equalities only). */
 IC_STATIC void ic_qp_load_matrices(ic_qp* qp, int use_active, int use_barrier) {
   int k, c;
+  if (!use_active || use_barrier) qp->factored = 0;  /* other matrices, or other rows */
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     ic_lq_stage* l = &qp->lq.stages[k];
@@ -172,14 +173,35 @@ IC_STATIC void ic_qp_load_matrices(ic_qp* qp, int use_active, int use_barrier) {
 
 /* ---- the active set ---- */
 
+/* The last stage whose rows (its equalities and active entries) are not those of the
+ * recursion's factorization, all of them (N) where it holds none of this QP's, -1 for none;
+ * the rows of the factorization to come are noted. An update of the active set near x_0,
+ * where MPC's changes mostly are, then refactors the stages up to it alone. */
+IC_STATIC int ic_qp_last_changed(ic_qp* qp) {
+  int k, c, last = qp->factored ? -1 : qp->N;
+  for (k = 0; k <= qp->N; ++k) {
+    ic_qp_stage* s = &qp->stages[k];
+    for (c = 0; c < s->nc; ++c) {
+      int row = s->kind[c] & IC_IS_EQUAL || s->active[c] ? 1 : 0;
+      if (row != s->factored[c]) {
+        s->factored[c] = row;
+        if (k > last) last = k;
+      }
+    }
+  }
+  return last;
+}
+
 /* Solve with the active entries as equalities (no barrier): the exact solution if the
  * active set is right. The primal and multipliers go to the stages. */
 IC_STATIC int ic_qp_solve_active(ic_qp* qp) {
-  int k, c, status;
+  int k, c, status, last;
   ic_qp_load_matrices(qp, 1, 0);
-  if ((status = ic_lq_factor(&qp->lq)) != IC_OK) {
-    return status == IC_NOT_CONVEX ? IC_QP_NOT_CONVEX : IC_QP_INFEASIBLE;
-  }
+  last = ic_qp_last_changed(qp);
+  qp->stats.stages_factored += last + 1;
+  status = last >= 0 ? ic_lq_factor_from(&qp->lq, last) : IC_OK;
+  qp->factored = status == IC_OK;
+  if (status != IC_OK) return status == IC_NOT_CONVEX ? IC_QP_NOT_CONVEX : IC_QP_INFEASIBLE;
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     ic_lq_stage* l = &qp->lq.stages[k];
@@ -654,6 +676,7 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
     if (primal > qp->options.tol * scale && ic_qp_diverged(qp, 1e6 * scale)) {
       return IC_QP_INFEASIBLE;
     }
+    qp->stats.stages_factored += qp->N + 1;
     if ((status = ic_lq_factor(&qp->lq)) != IC_OK) {
       /* late, the barrier terms span too many orders of magnitude: as far as it goes */
       if (it > 0 && mu <= IC_SQRT_EPS * scale && primal <= 64 * IC_SQRT_EPS * scale)
@@ -701,13 +724,14 @@ IC_STATIC void ic_qp_from_interior_point(ic_qp* qp) {
   }
 }
 
-static const ic_qp_stats ic_qp_no_stats = {0, 0, 0, 0, 0, 0};
+static const ic_qp_stats ic_qp_no_stats = {0, 0, 0, 0, 0, 0, 0};
 
 /* Solve the QP. warm: start from the active set in the stages (the last solution's); else
  * from the interior point. The point in u, x is where the interior point starts. */
 IC_SHARED int ic_qp_solve(ic_qp* qp, int warm) {
   int status, k;
   qp->stats = ic_qp_no_stats;
+  qp->factored = 0;  /* new data */
   if ((status = ic_qp_classify(qp)) != IC_QP_SOLVED) return status;
   if (warm && !qp->any_soft) {
     status = ic_qp_active_set(qp, qp->options.max_active_set);
@@ -772,6 +796,7 @@ IC_SHARED int ic_qp_setup(ic_qp* qp, int N, const int* nx, const int* nu, const 
   qp->options.max_active_set = 10;
   qp->options.tol = IC_QP_TOL_DEFAULT;
   qp->any_soft = 0;
+  qp->factored = 0;
   if (ic_lq_setup(&qp->lq, N, nx, nu, ne_max, lq_stages, a) != 0) return -1;
   for (k = 0; k <= N; ++k) {
     ic_qp_stage* s = &stages[k];

@@ -76,7 +76,7 @@ IC_STATIC int ic_propagate(ic_lq_stage* s, const ic_real* gx, ic_real* work,
       for (i = 0; i < nrest; ++i) s->perm_h[i] = i;
     } else {
       /* copy before the QR: the kept rows are the original ones, not R's */
-      ic_real* keep = w + nrest;
+      ic_real* keep = w + 2 * nrest;
       ic_copy(IC_NX(s->nx) * nrest, t, keep);
       rk = ic_geqp3(IC_NX(s->nx), nrest, t, IC_NX(s->nx), s->perm_h, tau, w, IC_RANK_TOL);
       ic_kept_pivots(t, IC_NX(s->nx), rk, conditioning);
@@ -144,6 +144,8 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   const ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
   int nu = s->nu, nx = IC_NX(s->nx), i, j, free_u;
   ic_real* gx = lq->work_mat;
+  ic_real* conditioning = &s->conditioning;
+  *conditioning = 1.0;
   /* Quu = R + B'PB, Qux = S + B'PA, P_k starts as Q + A'PA: [A B]'P[A B] in two products */
   ic_copy(nu * nu, s->R, s->Quu);
   ic_copy(nu * nx, s->S, s->Qux);
@@ -165,15 +167,18 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   s->rank = 0;
   s->box = s->ne > 0 && nu > 0 && ic_box_rows(s, next, lq->ld_rows);
   if (s->box) {
-    int status = ic_factor_box(s, &lq->conditioning);
+    int status = ic_factor_box(s, conditioning);
     s->mh = 0;
     if (status != IC_OK) return status;
   } else if (s->m > 0) {
     ic_stack_rows(s, next, lq->ld_rows, gx);
     if (nu > 0) {
       s->rank = ic_geqp3(nu, s->m, s->Fu, nu, s->perm, s->tau, lq->work, IC_RANK_TOL);
-      ic_kept_pivots(s->Fu, nu, s->rank, &lq->conditioning);
-      ic_orgqr(nu, s->rank, s->Fu, nu, s->tau, s->Qh, nu);
+      ic_kept_pivots(s->Fu, nu, s->rank, conditioning);
+      /* Q2 = Q [0; I], the free controls' basis (Q1 is used through the reflectors) */
+      for (j = 0; j < nu - s->rank; ++j)
+        for (i = 0; i < nu; ++i) s->Qh[i + j * nu] = i == s->rank + j ? 1.0 : 0.0;
+      ic_apply_q(0, nu, nu - s->rank, s->rank, s->Fu, nu, s->tau, s->Qh, nu);
       /* X12 = R11^-1 R12: r x (m - r), leading dimension nu */
       for (j = 0; j < s->m - s->rank; ++j) {
         for (i = 0; i < s->rank; ++i) s->X12[i + j * nu] = s->Fu[i + (s->rank + j) * nu];
@@ -182,7 +187,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
     } else {
       for (i = 0; i < s->m; ++i) s->perm[i] = i;
     }
-    ic_propagate(s, gx, lq->work, &lq->conditioning);
+    ic_propagate(s, gx, lq->work, conditioning);
   } else {
     s->mh = 0;
   }
@@ -192,7 +197,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
   } else if (s->m == 0) {
     /* no rows: the plain Riccati step, K = -Quu^-1 Qux */
     ic_copy(nu * nu, s->Quu, s->Lyy);
-    if (nu > 0 && ic_potrf(nu, s->Lyy, nu, &lq->conditioning)) return IC_NOT_CONVEX;
+    if (nu > 0 && ic_potrf(nu, s->Lyy, nu, conditioning)) return IC_NOT_CONVEX;
     ic_copy(nu * nx, s->Qux, s->K);
     ic_potrs_mat(nu, nx, s->Lyy, nu, s->K, nu);
     for (i = 0; i < nu * nx; ++i) s->K[i] = -s->K[i];
@@ -200,7 +205,7 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
     /* K: u = Kx + k; the rows fix Q1'u = Ka x (Ka = -R11'^-1 (perm' Gx)[0:r]) */
     ic_real* G = lq->work;          /* nu x nx: Q1 Ka */
     ic_real* Ka = G + nu * (nx > 0 ? nx : 1);   /* r x nx */
-    ic_real* Q2 = s->Qh + s->rank * nu;         /* nu x free_u */
+    ic_real* Q2 = s->Qh;                        /* nu x free_u */
     ic_real* T = Ka + (s->rank > 0 ? s->rank : 1) * (nx > 0 ? nx : 1);  /* nu x nx */
     ic_real* Qyx = T + nu * (nx > 0 ? nx : 1);  /* free_u x nx */
     ic_fill(nu * nx, 0.0, G);
@@ -208,15 +213,17 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
       for (j = 0; j < nx; ++j) {
         for (i = 0; i < s->rank; ++i) Ka[i + j * s->rank] = -gx[s->perm[i] + j * s->m];
         ic_trsv_ut(s->rank, s->Fu, nu, Ka + j * s->rank);
+        /* G = Q1 Ka = Q [Ka; 0] */
+        for (i = 0; i < s->rank; ++i) G[i + j * nu] = Ka[i + j * s->rank];
       }
-      ic_gemm(0, 0, nu, nx, s->rank, 1.0, s->Qh, nu, Ka, s->rank, 0.0, G, nu);
+      ic_apply_q(0, nu, nx, s->rank, s->Fu, nu, s->tau, G, nu);
     }
     if (free_u > 0) {
       /* Lyy = chol(Q2' Quu Q2) */
       ic_real* QQ = Qyx + free_u * (nx > 0 ? nx : 1);  /* nu x free_u */
       ic_gemm(0, 0, nu, free_u, nu, 1.0, s->Quu, nu, Q2, nu, 0.0, QQ, nu);
       ic_gemm(1, 0, free_u, free_u, nu, 1.0, Q2, nu, QQ, nu, 0.0, s->Lyy, free_u);
-      if (ic_potrf(free_u, s->Lyy, free_u, &lq->conditioning)) return IC_NOT_CONVEX;
+      if (ic_potrf(free_u, s->Lyy, free_u, conditioning)) return IC_NOT_CONVEX;
       /* Qyx = Q2'(Quu G + Qux); K = G - Q2 Qyy^-1 Qyx */
       ic_copy(nu * nx, s->Qux, T);
       ic_gemm(0, 0, nu, nx, nu, 1.0, s->Quu, nu, G, nu, 1.0, T, nu);
@@ -273,13 +280,24 @@ IC_STATIC int ic_factor_initial(ic_lq* lq) {
   return IC_OK;
 }
 
-IC_STATIC int ic_lq_factor(ic_lq* lq) {
+/* Factor stages `last` down to 0 and the x_0 problem; the stages after `last` keep the
+ * factorization they have (the caller knows that their data and rows are the same: a stage's
+ * factors depend on its own and on the stages after it alone). */
+IC_STATIC int ic_lq_factor_from(ic_lq* lq, int last) {
   int k, status;
-  lq->conditioning = 1.0;
-  for (k = lq->N; k >= 0; --k) {
+  for (k = last; k >= 0; --k) {
     if ((status = ic_factor_stage(lq, k)) != IC_OK) return status;
   }
+  lq->conditioning = 1.0;
+  for (k = 0; k <= lq->N; ++k) {
+    if (lq->stages[k].conditioning < lq->conditioning)
+      lq->conditioning = lq->stages[k].conditioning;
+  }
   return ic_factor_initial(lq);
+}
+
+IC_STATIC int ic_lq_factor(ic_lq* lq) {
+  return ic_lq_factor_from(lq, lq->N);
 }
 
 /* ---- solve: the vectors, backward, then forward ---- */
@@ -321,7 +339,8 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
     /* ka = -R11'^-1 (perm' g)[0:r]; k = Q1 ka */
     for (i = 0; i < r; ++i) t[i] = -s->g[s->perm[i]];
     ic_trsv_ut(r, s->Fu, nu, t);
-    ic_gemv_n(nu, r, 1.0, s->Qh, nu, t, 0.0, s->k);
+    ic_copy(r, t, s->k);  /* k = Q [ka; 0] */
+    ic_apply_q(0, nu, 1, r, s->Fu, nu, s->tau, s->k, nu);
     /* the propagated rows' right-hand side, W' g, compressed */
     for (i = 0; i < m - r; ++i) {
       ic_real v = s->g[s->perm[r + i]];
@@ -352,7 +371,7 @@ IC_STATIC int ic_solve_stage(ic_lq* lq, int k) {
     for (i = 0; i < nu; ++i) s->k[i] = -s->k[i];
   } else if (free_u > 0) {
     /* y = -Qyy^-1 Q2'(Quu k + qu); k += Q2 y */
-    ic_real* Q2 = s->Qh + r * nu;
+    ic_real* Q2 = s->Qh;
     ic_real* y = t + nu + 1;
     ic_copy(nu, s->qu, t);
     ic_gemv_n(nu, nu, 1.0, s->Quu, nu, s->k, 1.0, t);
@@ -430,7 +449,9 @@ IC_STATIC void ic_stage_multipliers(ic_lq* lq, int k) {
     for (i = 0; i < s->ne; ++i) s->mu[i] = -grad[s->perm[i]];
     return;
   }
-  ic_gemv_t(nu, r, -1.0, s->Qh, nu, grad, 0.0, a);
+  /* a = -(Q' grad)[0:r] */
+  ic_apply_q(1, nu, 1, r, s->Fu, nu, s->tau, grad, nu);
+  for (i = 0; i < r; ++i) a[i] = -grad[i];
   ic_trsv_un(r, s->Fu, nu, a);
   ic_fill(m, 0.0, mut);
   for (i = 0; i < r; ++i) mut[s->perm[i]] = a[i];

@@ -85,9 +85,10 @@ typedef struct {
   int m, rank, mh, rank_h;            /* stacked rows, their rank in u, rows propagated */
   int box;                            /* every row fixes one control: the fast path */
   ic_real *Quu, *Qux, *K, *P, *Lyy;    /* nu x nu, nu x nx, nu x nx, nx x nx, (nu-rank)^2 */
-  ic_real *Fu, *tau, *Qh, *X12;        /* QR of Gu' (nu x m), its reflectors, Q (nu x nu) */
+  ic_real *Fu, *tau, *Qh, *X12;        /* QR of Gu' (nu x m) and its reflectors, Q2 (nu x free) */
   ic_real *H, *C3;                     /* the constraint-to-go (mh x nx), dependent rows */
   int *perm, *perm_h;                 /* pivots of the QR of Gu' and of the propagated rows */
+  ic_real conditioning;               /* this stage's share of ic_lq.conditioning */
   /* the vectors of a solve */
   ic_real *k, *p, *h, *qu, *g, *hfull; /* nu, nx, mh, nu, m, m */
   /* the solution */
@@ -151,6 +152,8 @@ typedef struct {
   int *kind, *active;
   int *joined;                           /* 1: the entry joined the active set in its last
                                           * update (taken back if that made it inconsistent) */
+  int *factored;                         /* 1: the entry is a row of the recursion's last
+                                          * factorization (an equality or active) */
 } ic_qp_stage;
 
 /* what a QP solve may do: the caller's, kept from solve to solve */
@@ -165,6 +168,8 @@ typedef struct {
   int iterations, active_set_iterations, used_ipm;
   int take_backs;          /* active-set updates taken back as inconsistent (see ic_qp.c) */
   int checks;              /* the solution's own checks run (where nearly singular) */
+  int stages_factored;     /* the recursion's stage factorizations: an active-set update
+                            * refactors the stages up to its last change alone */
   int verified;            /* the solution is the active set's, its factorization positive
                             * definite: the reduced Hessian's inertia is right */
 } ic_qp_stats;
@@ -176,6 +181,8 @@ typedef struct {
   ic_qp_options options;
   ic_qp_stats stats;
   int any_soft;            /* some entry is soft (the elastic mode): no active set then */
+  int factored;            /* the recursion holds a factorization of this QP's active set
+                            * (its rows the stages' `factored` entries) */
 } ic_qp;
 
 /* The problem an SQP solves, stage by stage: the glue of an exported controller (or a test)
@@ -331,7 +338,7 @@ typedef struct {
   X(soft, nc_) X(wrk, 2 * (nc_) + (nu_) + (nx_)) X(du, nu_) X(dx, nx_) X(dlam, nx_) \
   X(dnu, nc_) X(nu_eq, nc_)
 #define IC_QP_STAGE_INT_ARRAYS(X, nx_, nu_, ng_, nn_, nc_) X(kind, nc_) X(active, nc_) \
-  X(joined, nc_)
+  X(joined, nc_) X(factored, nc_)
 #define IC_STAGE_SIZE(name, size) + IC_M1(size)
 #define IC_STAGE_SIZE2(name, side, size) + IC_M1(size)
 /* a stage with nx, nu, ng, the next stage's nx (nn), nps stage parameters, and L the most
