@@ -175,7 +175,7 @@ PHASES = (  # (what, the function whose inclusive cost it is)
     ("derivatives: Hessians (CasADi-generated)", "ic_sqp_hessian"),
     ("KKT residuals of the convergence test", "ic_sqp_residuals"),
     ("the QP (all of it)", "{problem}_ic_qp_solve"),
-    ("  of which Riccati factorization", "ic_lq_factor"),
+    ("  of which Riccati factorization", "ic_lq_factor_from"),  # every factorization's
     ("  of which Riccati solves", "ic_lq_solve"),
     ("  of which the QP's self-check (where nearly singular)", "{problem}_ic_qp_stationarity"),
     ("the line search (trial evaluations included)", "ic_sqp_line_search"),
@@ -192,6 +192,7 @@ def profile(problem: str, scratch: Path) -> list[tuple[str, float]] | None:
     out = scratch / f"profile_{problem}"
     sh(build_args(Case(problem, SQP), out), ROOT)
     exe = timing_program(problem, out, debug=True)
+    _assert_defined(exe, PHASES)
     costs = []
     for steps in (101, 201):
         data = out / f"callgrind_{steps}.out"
@@ -205,6 +206,19 @@ def profile(problem: str, scratch: Path) -> list[tuple[str, float]] | None:
         per_step = sum(costs[1].get(n, 0.0) - costs[0].get(n, 0.0) for n in wanted) / 100
         rows.append((what, per_step))
     return rows
+
+
+def _assert_defined(exe: Path, phases: tuple[tuple[str, str], ...]) -> None:
+    """Every function a phase of one name counts is in the program: a renamed one would
+    read 0 instructions, not an error (a phase that never runs, the QP's self-check of a
+    well-conditioned problem, is 0 and must stay)."""
+    symbols = set(sh(["nm", str(exe)], exe.parent).split())
+    problem = exe.parent.name.removeprefix("profile_")
+    for what, names in phases:
+        name = names.format(problem=problem)
+        if "|" not in name and name not in symbols:
+            raise RuntimeError(f"the profile's phase '{what.strip()}' counts {name}, which "
+                               "the program does not define")
 
 
 def _inclusive(report: str) -> dict[str, float]:
