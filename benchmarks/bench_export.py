@@ -329,6 +329,11 @@ CLOSING = [
     "panels), which plain C99 without intrinsics does not reach. The ratio also moves with "
     "the machine: pinned at a quiet moment of this round the yardstick took 100 us and the "
     "chain 367 us (3.7 x), where this run's yardstick is the one in its table;",
+    "- the motor, where a run misses it: its ratio was 0.16-0.20 x in the last four runs, the "
+    "yardstick 121-175 us and the motor 22-29 us; a warm step is 385,000 instructions (the "
+    "profile below), a tenth of them the copies and loops of 2 x 2 blocks (each stage's "
+    "Riccati factorization about 1,600 instructions for some 50 multiply-adds): closing the "
+    "margin means stages of its size handled as a whole, not by kernels for any size;",
     "- the cart pendulum's first build: its Python (imports, the problem and its functions, "
     "the templates compiled into the cache) is about 1 s on one core before make, the "
     "compilation about 4.2 s of CPU on two (the QP's unit 1.9 s, the SQP's 0.9 s, CasADi's "
