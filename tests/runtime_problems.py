@@ -359,7 +359,7 @@ def parse_qp_output(text: str) -> dict[str, dict]:
         if words[0] == "solve":
             current = {"status": int(words[3]), "ipm": int(words[5]), "as": int(words[7]),
                        "back": int(words[9]), "checks": int(words[11]),
-                       "factored": int(words[13]), "u": [], "x": [],
+                       "factored": int(words[13]), "kept": int(words[15]), "u": [], "x": [],
                        "lam": [], "mu": []}
             solves[words[1]] = current
         else:

@@ -335,6 +335,26 @@ def test_an_active_set_update_refactors_the_stages_up_to_its_last_change(
     np.testing.assert_allclose(z, ref["x"], atol=1e-7 * (1 + np.abs(ref["x"]).max()))
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_the_interior_point_keeps_its_rows_qr_after_its_first_factorization(
+        qp_program: Path, seed: int) -> None:
+    """A cold solve's interior point has the equalities for rows in every iteration (x_0, the
+    terminal rows, a general row held at equal bounds): each factorization after its first
+    keeps their QR and propagation; it converges (before its 50 iterations: a kept
+    factorization with a stale part does not) and, polished, reaches clarabel's optimum."""
+    stages = random_qp(np.random.default_rng(20 + seed), 12, 3, 2, 1, width=0.5, terminal=2)
+    stages[4].lb[-1] = stages[4].ub[-1] = 0.1  # an equality row in the middle
+    dense = dense_qp(stages)
+    ref = solve_clarabel(dense)
+    assert ref["status"] == "Solved"
+    cold = run_qp(qp_program, stages)["cold"]
+    assert cold["status"] == 0 and 2 <= cold["ipm"] < 50, cold
+    # the same stages (those with rows) in every factorization after the first
+    assert cold["kept"] > 0 and cold["kept"] % (cold["ipm"] - 1) == 0, cold
+    z, _, _ = c_vectors(cold, stages)
+    np.testing.assert_allclose(z, ref["x"], atol=1e-6 * (1 + np.abs(ref["x"]).max()))
+
+
 def twin_controls_qp(gap: float) -> list:
     """Two controls of one effect (equal columns of B) whose own Hessian [[1, 1 - gap],
     [1 - gap, 1]] nearly agrees: the recursion's Quu is singular but for gap along u1 - u2,

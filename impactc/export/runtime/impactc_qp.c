@@ -199,7 +199,7 @@ IC_STATIC int ic_qp_solve_active(ic_qp* qp) {
   ic_qp_load_matrices(qp, 1, 0);
   last = ic_qp_last_changed(qp);
   qp->stats.stages_factored += last + 1;
-  status = last >= 0 ? ic_lq_factor_from(&qp->lq, last) : IC_OK;
+  status = last >= 0 ? ic_lq_factor_from(&qp->lq, last, 0) : IC_OK;
   qp->factored = status == IC_OK;
   if (status != IC_OK) return status == IC_NOT_CONVEX ? IC_QP_NOT_CONVEX : IC_QP_INFEASIBLE;
   for (k = 0; k <= qp->N; ++k) {
@@ -646,7 +646,7 @@ IC_STATIC int ic_qp_diverged(const ic_qp* qp, ic_real scale) {
 }
 
 IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
-  int it, count, status;
+  int it, count, status, rows_factored = 0;
   ic_real scale = 1.0;
   {
     int k;
@@ -677,7 +677,11 @@ IC_STATIC int ic_qp_interior_point(ic_qp* qp) {
       return IC_QP_INFEASIBLE;
     }
     qp->stats.stages_factored += qp->N + 1;
-    if ((status = ic_lq_factor(&qp->lq)) != IC_OK) {
+    /* its rows are the equalities in every iteration: after the first, their QR is kept */
+    status = ic_lq_factor_from(&qp->lq, qp->N, rows_factored);
+    qp->stats.rows_kept += qp->lq.rows_kept;
+    rows_factored = status == IC_OK;
+    if (status != IC_OK) {
       /* late, the barrier terms span too many orders of magnitude: as far as it goes */
       if (it > 0 && mu <= IC_SQRT_EPS * scale && primal <= 64 * IC_SQRT_EPS * scale)
         return IC_QP_MAX_ITER;
@@ -724,7 +728,7 @@ IC_STATIC void ic_qp_from_interior_point(ic_qp* qp) {
   }
 }
 
-static const ic_qp_stats ic_qp_no_stats = {0, 0, 0, 0, 0, 0, 0};
+static const ic_qp_stats ic_qp_no_stats = {0, 0, 0, 0, 0, 0, 0, 0};
 
 /* Solve the QP. warm: start from the active set in the stages (the last solution's); else
  * from the interior point. The point in u, x is where the interior point starts. */

@@ -138,8 +138,25 @@ IC_STATIC int ic_factor_box(ic_lq_stage* s, ic_real* conditioning) {
   return IC_OK;
 }
 
-/* factor stage s given the next stage (NULL for the last) */
-IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
+/* The part of K that the rows fix: u = G x + ..., G = Q1 Ka, the rows fixing Q1'u = Ka x
+ * (Ka = -R11'^-1 (perm' Gx)[0:r]); work: r x nx */
+IC_STATIC void ic_rows_gain(ic_lq_stage* s, const ic_real* gx, ic_real* Ka) {
+  int i, j, nu = s->nu, nx = IC_NX(s->nx);
+  ic_fill(nu * nx, 0.0, s->G);
+  if (s->rank == 0) return;
+  for (j = 0; j < nx; ++j) {
+    for (i = 0; i < s->rank; ++i) Ka[i + j * s->rank] = -gx[s->perm[i] + j * s->m];
+    ic_trsv_ut(s->rank, s->Fu, nu, Ka + j * s->rank);
+    /* G = Q1 Ka = Q [Ka; 0] */
+    for (i = 0; i < s->rank; ++i) s->G[i + j * nu] = Ka[i + j * s->rank];
+  }
+  ic_apply_q(0, nu, nx, s->rank, s->Fu, nu, s->tau, s->G, nu);
+}
+
+/* factor stage s given the next stage (NULL for the last); rows_kept: its rows and the next
+ * stage's constraint-to-go are those of its last factorization, whose QR and propagation it
+ * keeps (an interior point's iterations change the Hessian alone) */
+IC_STATIC int ic_factor_stage(ic_lq* lq, int k, int rows_kept) {
   ic_lq_stage* s = &lq->stages[k];
   const ic_lq_stage* next = k < lq->N ? &lq->stages[k + 1] : 0;
   int nu = s->nu, nx = IC_NX(s->nx), i, j, free_u;
@@ -164,13 +181,17 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
       for (a = 0; a < nu; ++a) s->Quu[a + b * nu] += M[nx + a + (nx + b) * nv];
   }
   s->m = s->ne + (next ? next->mh : 0);
-  s->rank = 0;
-  s->box = s->ne > 0 && nu > 0 && ic_box_rows(s, next, lq->ld_rows);
-  if (s->box) {
+  /* (ic_box_rows writes perm_h, the propagation's, where it finds the rows are not bounds) */
+  if (!rows_kept) s->box = s->ne > 0 && nu > 0 && ic_box_rows(s, next, lq->ld_rows);
+  if (s->box) {  /* its rank the fixed controls' (ic_box_rows) */
     int status = ic_factor_box(s, conditioning);
     s->mh = 0;
     if (status != IC_OK) return status;
+  } else if (s->m > 0 && rows_kept) {
+    *conditioning = s->conditioning_rows;
+    ++lq->rows_kept;
   } else if (s->m > 0) {
+    s->rank = 0;
     ic_stack_rows(s, next, lq->ld_rows, gx);
     if (nu > 0) {
       s->rank = ic_geqp3(nu, s->m, s->Fu, nu, s->perm, s->tau, lq->work, IC_RANK_TOL);
@@ -188,7 +209,10 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
       for (i = 0; i < s->m; ++i) s->perm[i] = i;
     }
     ic_propagate(s, gx, lq->work, conditioning);
+    ic_rows_gain(s, gx, lq->work);
+    s->conditioning_rows = *conditioning;
   } else {
+    s->rank = 0;
     s->mh = 0;
   }
   free_u = nu - s->rank;
@@ -202,22 +226,11 @@ IC_STATIC int ic_factor_stage(ic_lq* lq, int k) {
     ic_potrs_mat(nu, nx, s->Lyy, nu, s->K, nu);
     for (i = 0; i < nu * nx; ++i) s->K[i] = -s->K[i];
   } else {
-    /* K: u = Kx + k; the rows fix Q1'u = Ka x (Ka = -R11'^-1 (perm' Gx)[0:r]) */
-    ic_real* G = lq->work;          /* nu x nx: Q1 Ka */
-    ic_real* Ka = G + nu * (nx > 0 ? nx : 1);   /* r x nx */
+    /* K = G + Q2 (the free controls' part), G = Q1 Ka from the rows (ic_rows_gain) */
+    ic_real* G = s->G;
     ic_real* Q2 = s->Qh;                        /* nu x free_u */
-    ic_real* T = Ka + (s->rank > 0 ? s->rank : 1) * (nx > 0 ? nx : 1);  /* nu x nx */
+    ic_real* T = lq->work;                      /* nu x nx */
     ic_real* Qyx = T + nu * (nx > 0 ? nx : 1);  /* free_u x nx */
-    ic_fill(nu * nx, 0.0, G);
-    if (s->rank > 0) {
-      for (j = 0; j < nx; ++j) {
-        for (i = 0; i < s->rank; ++i) Ka[i + j * s->rank] = -gx[s->perm[i] + j * s->m];
-        ic_trsv_ut(s->rank, s->Fu, nu, Ka + j * s->rank);
-        /* G = Q1 Ka = Q [Ka; 0] */
-        for (i = 0; i < s->rank; ++i) G[i + j * nu] = Ka[i + j * s->rank];
-      }
-      ic_apply_q(0, nu, nx, s->rank, s->Fu, nu, s->tau, G, nu);
-    }
     if (free_u > 0) {
       /* Lyy = chol(Q2' Quu Q2) */
       ic_real* QQ = Qyx + free_u * (nx > 0 ? nx : 1);  /* nu x free_u */
@@ -282,11 +295,13 @@ IC_STATIC int ic_factor_initial(ic_lq* lq) {
 
 /* Factor stages `last` down to 0 and the x_0 problem; the stages after `last` keep the
  * factorization they have (the caller knows that their data and rows are the same: a stage's
- * factors depend on its own and on the stages after it alone). */
-IC_STATIC int ic_lq_factor_from(ic_lq* lq, int last) {
+ * factors depend on its own and on the stages after it alone). rows_kept: every stage's rows
+ * are those of the last factorization, only the Hessian is new (see ic_factor_stage). */
+IC_STATIC int ic_lq_factor_from(ic_lq* lq, int last, int rows_kept) {
   int k, status;
+  lq->rows_kept = 0;
   for (k = last; k >= 0; --k) {
-    if ((status = ic_factor_stage(lq, k)) != IC_OK) return status;
+    if ((status = ic_factor_stage(lq, k, rows_kept)) != IC_OK) return status;
   }
   lq->conditioning = 1.0;
   for (k = 0; k <= lq->N; ++k) {
@@ -297,7 +312,7 @@ IC_STATIC int ic_lq_factor_from(ic_lq* lq, int last) {
 }
 
 IC_STATIC int ic_lq_factor(ic_lq* lq) {
-  return ic_lq_factor_from(lq, lq->N);
+  return ic_lq_factor_from(lq, lq->N, 0);
 }
 
 /* ---- solve: the vectors, backward, then forward ---- */
@@ -545,6 +560,7 @@ IC_STATIC int ic_lq_setup(ic_lq* lq, int N, const int* nx, const int* nu, int ne
   m_max = ne_max + nx_max;
   lq->N = N;
   lq->ld_rows = ne_max > 0 ? ne_max : 1;
+  lq->rows_kept = 0;
   lq->stages = stages;
   for (k = 0; k <= N; ++k) {
     ic_lq_stage* s = &stages[k];

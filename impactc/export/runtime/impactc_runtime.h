@@ -89,6 +89,8 @@ typedef struct {
   ic_real *H, *C3;                     /* the constraint-to-go (mh x nx), dependent rows */
   int *perm, *perm_h;                 /* pivots of the QR of Gu' and of the propagated rows */
   ic_real conditioning;               /* this stage's share of ic_lq.conditioning */
+  ic_real conditioning_rows;          /* ... of it, its rows' QR and propagation's */
+  ic_real* G;                         /* nu x nx: the part of K that the rows fix */
   /* the vectors of a solve */
   ic_real *k, *p, *h, *qu, *g, *hfull; /* nu, nx, mh, nu, m, m */
   /* the solution */
@@ -108,6 +110,7 @@ typedef struct {
   /* the last factorization's least pivot relative to its own size: Cholesky's d_j / a_jj,
    * a QR's last kept |r_jj| / |r_11| (1: none smaller; near 0: nearly singular) */
   ic_real conditioning;
+  int rows_kept;           /* the last factorization's stages that kept their rows' QR */
 } ic_lq;
 
 typedef struct {
@@ -170,6 +173,8 @@ typedef struct {
   int checks;              /* the solution's own checks run (where nearly singular) */
   int stages_factored;     /* the recursion's stage factorizations: an active-set update
                             * refactors the stages up to its last change alone */
+  int rows_kept;           /* stage factorizations that kept their rows' QR (the interior
+                            * point's after its first: its rows are the equalities throughout) */
   int verified;            /* the solution is the active set's, its factorization positive
                             * definite: the reduced Hessian's inertia is right */
 } ic_qp_stats;
@@ -319,7 +324,8 @@ typedef struct {
   X(Eu, (ld_) * (nu_)) X(Ex, (ld_) * (nx_)) X(e, ne_)    /* its own rows */ \
   X(Quu, (nu_) * (nu_)) X(Qux, (nu_) * (nx_)) X(K, (nu_) * (nx_)) X(P, (nx_) * (nx_)) \
   X(Lyy, (nu_) * (nu_)) X(Fu, (nu_) * ((ne_) + (nn_))) X(tau, (nu_) + 1) X(Qh, (nu_) * (nu_)) \
-  X(X12, (nu_) * ((ne_) + (nn_))) X(H, (nx_) * (nx_)) X(C3, (nx_) * ((ne_) + (nn_))) \
+  X(X12, (nu_) * ((ne_) + (nn_))) X(G, (nu_) * (nx_)) X(H, (nx_) * (nx_)) \
+  X(C3, (nx_) * ((ne_) + (nn_))) \
   X(k, nu_) X(p, nx_) X(h, nx_) X(qu, nu_) X(g, (ne_) + (nn_)) X(hfull, (ne_) + (nn_)) \
   X(u, nu_) X(x, nx_) X(lam, nx_) X(mu, ne_) X(nu_h, nx_)
 #define IC_LQ_STAGE_INT_ARRAYS(X, nx_, nu_, nn_, ld_, ne_) \

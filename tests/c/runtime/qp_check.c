@@ -3,9 +3,10 @@
  *
  * Input: N, then nx[0..N], nu[0..N], ng[0..N]; then for k = 0..N: R S Q r q (column-major),
  * for k < N: A B b, then lb ub of the nu + nx + ng entries, then D C (ng x nu, ng x nx).
- * Output per solve: "solve cold|warm|empty status S ipm I as A back B checks C factored F"
- * (B: updates taken back as inconsistent; C: the solution's own checks run; F: the stages'
- * factorizations), then per stage "u ...", "x ...", "lam ...", "mu ...". */
+ * Output per solve: "solve cold|warm|empty status S ipm I as A back B checks C factored F
+ * kept K" (B: updates taken back as inconsistent; C: the solution's own checks run; F: the
+ * stages' factorizations; K: those of them that kept their rows' QR), then per stage "u ...", "x ...",
+ * "lam ...", "mu ...". */
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -24,9 +25,9 @@ static void print_vector(const char* label, const double* x, int n) {
 
 static void report(const ic_qp* qp, const char* label, int status) {
   int k;
-  printf("solve %s status %d ipm %d as %d back %d checks %d factored %d\n", label, status,
-         qp->stats.iterations, qp->stats.active_set_iterations, qp->stats.take_backs,
-         qp->stats.checks, qp->stats.stages_factored);
+  printf("solve %s status %d ipm %d as %d back %d checks %d factored %d kept %d\n", label,
+         status, qp->stats.iterations, qp->stats.active_set_iterations, qp->stats.take_backs,
+         qp->stats.checks, qp->stats.stages_factored, qp->stats.rows_kept);
   for (k = 0; k <= qp->N; ++k) {
     const ic_qp_stage* s = &qp->stages[k];
     print_vector("u", s->u, s->nu);
