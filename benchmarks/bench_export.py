@@ -192,7 +192,7 @@ def profile(problem: str, scratch: Path) -> list[tuple[str, float]] | None:
     out = scratch / f"profile_{problem}"
     sh(build_args(Case(problem, SQP), out), ROOT)
     exe = timing_program(problem, out, debug=True)
-    _assert_defined(exe, PHASES)
+    _assert_defined(exe, problem, PHASES)
     costs = []
     for steps in (101, 201):
         data = out / f"callgrind_{steps}.out"
@@ -208,12 +208,11 @@ def profile(problem: str, scratch: Path) -> list[tuple[str, float]] | None:
     return rows
 
 
-def _assert_defined(exe: Path, phases: tuple[tuple[str, str], ...]) -> None:
+def _assert_defined(exe: Path, problem: str, phases: tuple[tuple[str, str], ...]) -> None:
     """Every function a phase of one name counts is in the program: a renamed one would
     read 0 instructions, not an error (a phase that never runs, the QP's self-check of a
     well-conditioned problem, is 0 and must stay)."""
     symbols = set(sh(["nm", str(exe)], exe.parent).split())
-    problem = exe.parent.name.removeprefix("profile_")
     for what, names in phases:
         name = names.format(problem=problem)
         if "|" not in name and name not in symbols:

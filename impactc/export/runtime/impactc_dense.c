@@ -613,10 +613,8 @@ IC_STATIC int ic_geqp3(int m, int n, ic_real* A, int lda, int* perm, ic_real* ta
   ic_real first = 0.0;
   ic_real* known = work + n;  /* each column's norm when it was last computed */
   for (j = 0; j < n; ++j) {
-    ic_real sum = 0.0;
     perm[j] = j;
-    for (i = 0; i < m; ++i) sum += A[i + j * lda] * A[i + j * lda];
-    work[j] = known[j] = sqrt(sum);
+    work[j] = known[j] = sqrt(ic_dot(m, A + j * lda, A + j * lda));
   }
   for (l = 0; l < k; ++l) {
     int best = l;
@@ -638,9 +636,7 @@ IC_STATIC int ic_geqp3(int m, int n, ic_real* A, int lda, int* perm, ic_real* ta
         A[i + best * lda] = t;
       }
     }
-    norm = 0.0;
-    for (i = l; i < m; ++i) norm += A[i + l * lda] * A[i + l * lda];
-    norm = sqrt(norm);
+    norm = sqrt(ic_dot(m - l, A + l + l * lda, A + l + l * lda));
     if (l == 0) first = norm;
     if (norm <= rtol * first || norm == 0.0) {
       tau[l] = 0.0;
@@ -662,9 +658,8 @@ IC_STATIC int ic_geqp3(int m, int n, ic_real* A, int lda, int* perm, ic_real* ta
         left = 1.0 - left * left;
         if (left < 0.0) left = 0.0;
         if (left * ratio * ratio <= IC_SQRT_EPS) {
-          ic_real sum = 0.0;
-          for (i = l + 1; i < m; ++i) sum += A[i + j * lda] * A[i + j * lda];
-          work[j] = known[j] = sqrt(sum);
+          const ic_real* below = A + l + 1 + j * lda;
+          work[j] = known[j] = sqrt(ic_dot(m - l - 1, below, below));
         } else {
           work[j] *= sqrt(left);
         }

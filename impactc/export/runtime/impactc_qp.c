@@ -129,6 +129,11 @@ IC_STATIC ic_real ic_side_weight(const ic_qp_stage* s, int c, int side) {
   return z / t;
 }
 
+/* Is entry c a row of the active set's recursion: an equality, or active? */
+IC_INLINE int ic_is_active_row(const ic_qp_stage* s, int c) {
+  return s->kind[c] & IC_IS_EQUAL || s->active[c];
+}
+
 /* The QP's matrices into the recursion; Hessian terms of the interior point (weights sig)
  * and the equality rows of the active set (or the true equalities only). */
 IC_STATIC void ic_qp_load_matrices(ic_qp* qp, int use_active, int use_barrier) {
@@ -158,7 +163,7 @@ IC_STATIC void ic_qp_load_matrices(ic_qp* qp, int use_active, int use_barrier) {
     l->ne = 0;
     for (c = 0; c < s->nc; ++c) {
       int kind = s->kind[c];
-      if (kind & IC_IS_EQUAL || (use_active && s->active[c])) {
+      if (use_active ? ic_is_active_row(s, c) : kind & IC_IS_EQUAL) {
         ic_entry_row(s, c, l, qp->lq.ld_rows, l->ne);
         ++l->ne;
       } else if (use_barrier && kind) {
@@ -182,7 +187,7 @@ IC_STATIC int ic_qp_last_changed(ic_qp* qp) {
   for (k = 0; k <= qp->N; ++k) {
     ic_qp_stage* s = &qp->stages[k];
     for (c = 0; c < s->nc; ++c) {
-      int row = s->kind[c] & IC_IS_EQUAL || s->active[c] ? 1 : 0;
+      int row = ic_is_active_row(s, c);
       if (row != s->factored[c]) {
         s->factored[c] = row;
         if (k > last) last = k;
@@ -220,7 +225,7 @@ IC_STATIC int ic_qp_solve_active(ic_qp* qp) {
     ic_copy(IC_NX(s->nx), l->x, s->x);
     ic_copy(IC_NX(s->nx), l->lam, s->lam);
     for (c = 0; c < s->nc; ++c) {
-      s->mu[c] = (s->kind[c] & IC_IS_EQUAL || s->active[c]) ? l->mu[row++] : 0.0;
+      s->mu[c] = ic_is_active_row(s, c) ? l->mu[row++] : 0.0;
     }
   }
   return IC_QP_SOLVED;
